@@ -1,0 +1,329 @@
+"""A fixed-base arm from any URDF, with its dynamics from Pinocchio's rigid-body algorithms.
+
+The robot's coordinates are joint angles (or displacements) in R^nv: a continuous joint, which
+Pinocchio stores as a (cos, sin) pair, is an unwrapped angle here and is converted internally.
+Units: rad (m for prismatic joints), rad/s, N m (N), kg m^2.
+"""
+
+from __future__ import annotations
+
+import difflib
+from importlib import resources
+import os
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import IiobsError
+
+#: URDF files shipped with iiobs (the paper's arm, generated chains), by stem name: the
+#: repository's robots/ folder, installed as the iiobs.robots package.
+BUNDLED_ROBOTS_DIR = Path(str(resources.files("iiobs.robots")))
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+@dataclass(frozen=True)
+class _Source:
+    """Where a robot comes from: its URDF, and what example-robot-data adds to it."""
+
+    name: str
+    urdf: Path
+    srdf: Path | None = None
+    ref_posture: str | None = None
+    rotor_parameters: bool = False
+    #: How errors name this robot: its path, or its name when it comes from a package.
+    label: str = ""
+
+
+def bundled_robot_names() -> list[str]:
+    """Names of the URDF files in iiobs's ``robots/`` folder."""
+    if not BUNDLED_ROBOTS_DIR.is_dir():
+        return []
+    return sorted(p.stem for p in BUNDLED_ROBOTS_DIR.glob("*.urdf"))
+
+
+def _erd_loaders() -> dict:
+    from example_robot_data import robots_loader
+
+    loaders = dict(robots_loader.ROBOTS)
+    # example-robot-data 5.0 maps "ur3" to the UR5 loader; the UR3 loader is the right one.
+    loaders["ur3"] = robots_loader.UR3Loader
+    return loaders
+
+
+def _erd_source(name: str, loader) -> _Source:
+    from example_robot_data.utils import getModelPath
+
+    if getattr(loader, "free_flyer", False):
+        raise IiobsError(
+            f"example-robot-data robot '{name}' has a floating base (its loader adds a "
+            "free-flyer root joint); iiobs handles fixed-base arms only"
+        )
+    if not loader.urdf_filename:
+        raise IiobsError(f"example-robot-data robot '{name}' has no URDF (only SDF)")
+    rel = os.path.join(loader.path, loader.urdf_subpath, loader.urdf_filename)
+    root = Path(getModelPath(rel))
+    srdf = None
+    if loader.srdf_filename:
+        srdf = root / loader.path / loader.srdf_subpath / loader.srdf_filename
+    return _Source(
+        name=name,
+        urdf=root / rel,
+        srdf=srdf,
+        ref_posture=loader.ref_posture if srdf is not None else None,
+        rotor_parameters=bool(getattr(loader, "has_rotor_parameters", False)),
+        label=f"example-robot-data '{name}'",
+    )
+
+
+def _resolve(source: str | os.PathLike) -> _Source:
+    text = os.fspath(source)
+    path = Path(text).expanduser()
+    if path.is_file():
+        return _Source(name=path.stem, urdf=path, label=str(path))
+    looks_like_path = path.suffix.lower() in (".urdf", ".xml") or os.sep in text
+    if looks_like_path:
+        raise IiobsError(f"{text}: no such URDF file")
+    if text in bundled_robot_names():
+        return _Source(name=text, urdf=BUNDLED_ROBOTS_DIR / f"{text}.urdf", label=text)
+    loaders = _erd_loaders()
+    if text in loaders:
+        return _erd_source(text, loaders[text])
+    known = bundled_robot_names() + sorted(loaders)
+    close = difflib.get_close_matches(text, known, n=5, cutoff=0.5)
+    hint = f"; did you mean {', '.join(close)}?" if close else ""
+    raise IiobsError(
+        f"unknown robot '{text}': not a URDF file, not a bundled robot "
+        f"({', '.join(bundled_robot_names())}) and not an example-robot-data name{hint}"
+    )
+
+
+def _check_urdf_structure(urdf: Path) -> None:
+    """Fail early, naming the file and joint, where Pinocchio would give a C++ exception."""
+    try:
+        root = ET.parse(urdf).getroot()
+    except ET.ParseError as exc:
+        raise IiobsError(f"{urdf}: malformed XML ({exc})") from None
+    if root.tag != "robot":
+        raise IiobsError(f"{urdf}: not a URDF (root element <{root.tag}>, expected <robot>)")
+    for joint in root.iter("joint"):
+        kind = joint.get("type", "")
+        if kind in ("floating", "planar"):
+            raise IiobsError(
+                f"{urdf}: joint '{joint.get('name')}' is {kind}; iiobs handles fixed-base arms "
+                "with revolute, continuous and prismatic joints only"
+            )
+
+
+def _build_model(src: _Source) -> tuple[pin.Model, np.ndarray]:
+    """The kinematic-dynamic model (no geometry: meshes are not needed) and its reference q."""
+    _check_urdf_structure(src.urdf)
+    try:
+        model = pin.buildModelFromUrdf(str(src.urdf))
+    except (RuntimeError, ValueError) as exc:
+        raise IiobsError(f"{src.urdf}: Pinocchio could not build a model: {exc}") from None
+    q_ref = pin.neutral(model)
+    if src.srdf is not None and src.srdf.is_file():
+        if src.rotor_parameters:
+            pin.loadRotorParameters(model, str(src.srdf), False)
+            model.armature = np.multiply(
+                model.rotorInertia.flat, np.square(model.rotorGearRatio.flat)
+            )
+        pin.loadReferenceConfigurations(model, str(src.srdf), False)
+        if src.ref_posture is not None and src.ref_posture in model.referenceConfigurations:
+            q_ref = pin.normalize(model, model.referenceConfigurations[src.ref_posture].copy())
+    return model, q_ref
+
+
+def _lock(model: pin.Model, q_ref: np.ndarray, names: Sequence[str], label: str):
+    ids = []
+    for name in names:
+        if not model.existJointName(name):
+            movable = [model.names[j] for j in range(1, model.njoints)]
+            close = difflib.get_close_matches(name, movable, n=3, cutoff=0.4)
+            hint = f" (did you mean {', '.join(close)}?)" if close else ""
+            raise IiobsError(
+                f"{label}: cannot lock joint '{name}': no such joint{hint}; "
+                f"joints: {', '.join(movable)}"
+            )
+        ids.append(model.getJointId(name))
+    if not ids:
+        return model, q_ref
+    reduced = pin.buildReducedModel(model, ids, q_ref)
+    keep = [j for j in range(1, model.njoints) if j not in ids]
+    q_red = np.concatenate(
+        [q_ref[model.idx_qs[j] : model.idx_qs[j] + model.nqs[j]] for j in keep] or [np.zeros(0)]
+    )
+    return reduced, q_red
+
+
+class Robot:
+    """A fixed-base robot: a Pinocchio model and data, with dynamics in coordinates q in R^nv.
+
+    Build it with :func:`load_robot`. Every method takes joint coordinates ``q`` (rad or m,
+    shape (nv,)) and returns fresh numpy arrays.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        name: str,
+        urdf: Path,
+        q_reference_config: np.ndarray,
+        frame: str | None = None,
+    ) -> None:
+        self.model = model
+        self.data = model.createData()
+        self.name = name
+        self.urdf = urdf
+        self.nv = int(model.nv)
+        self.nq = int(model.nq)
+        plain_q, plain_v, cs_q, cs_v = [], [], [], []
+        for j in range(1, model.njoints):
+            jm = model.joints[j]
+            if jm.nv != 1 or jm.nq not in (1, 2):
+                raise IiobsError(
+                    f"{urdf}: joint '{model.names[j]}' ({jm.shortname()}) has {jm.nv} degrees of "
+                    "freedom; iiobs handles one-DOF joints (revolute, continuous, prismatic)"
+                )
+            (plain_q if jm.nq == 1 else cs_q).append(jm.idx_q)
+            (plain_v if jm.nq == 1 else cs_v).append(jm.idx_v)
+        self._plain_q, self._plain_v = np.array(plain_q, int), np.array(plain_v, int)
+        self._cs_q, self._cs_v = np.array(cs_q, int), np.array(cs_v, int)
+        self.continuous = np.zeros(self.nv, bool)
+        self.continuous[self._cs_v] = True
+        self.prismatic = np.array(
+            [model.joints[j].shortname().startswith("JointModelP") for j in range(1, model.njoints)]
+        )
+        self.joint_names: list[str] = [model.names[j] for j in range(1, model.njoints)]
+        lower = np.full(self.nv, -np.inf)
+        upper = np.full(self.nv, np.inf)
+        lower[self._plain_v] = model.lowerPositionLimit[self._plain_q]
+        upper[self._plain_v] = model.upperPositionLimit[self._plain_q]
+        self.lower_limits, self.upper_limits = lower, upper
+        self.q_reference = self.coordinates(q_reference_config)
+        self.frame = frame if frame is not None else self._last_frame()
+        self.frame_index = self.frame_id(self.frame)
+
+    # ---- coordinates -------------------------------------------------------------------
+    def configuration(self, q: np.ndarray) -> np.ndarray:
+        """Pinocchio's configuration (nq) for coordinates ``q`` (nv): cos/sin for continuous joints."""
+        if self.nq == self.nv:
+            return q
+        cfg = np.empty(self.nq)
+        cfg[self._plain_q] = q[self._plain_v]
+        angles = q[self._cs_v]
+        cfg[self._cs_q] = np.cos(angles)
+        cfg[self._cs_q + 1] = np.sin(angles)
+        return cfg
+
+    def coordinates(self, cfg: np.ndarray) -> np.ndarray:
+        """Coordinates in R^nv for Pinocchio's configuration ``cfg`` (angles in (-pi, pi])."""
+        cfg = np.asarray(cfg, float)
+        q = np.empty(self.nv)
+        q[self._plain_v] = cfg[self._plain_q]
+        q[self._cs_v] = np.arctan2(cfg[self._cs_q + 1], cfg[self._cs_q])
+        return q
+
+    def _vec(self, name: str, value, size: int | None = None) -> np.ndarray:
+        arr = np.asarray(value, dtype=float)
+        size = self.nv if size is None else size
+        if arr.shape != (size,):
+            raise IiobsError(
+                f"{self.name}: {name} must have shape ({size},), got {arr.shape}"
+            )
+        return arr
+
+    # ---- frames ------------------------------------------------------------------------
+    def _last_frame(self) -> str:
+        last_joint = self.model.njoints - 1
+        names = [f.name for f in self.model.frames if f.parentJoint == last_joint]
+        return names[-1]
+
+    def frame_id(self, frame: str) -> int:
+        """Index of a named frame, with a clear error listing close names when it does not exist."""
+        if not self.model.existFrame(frame):
+            names = [f.name for f in self.model.frames]
+            close = difflib.get_close_matches(frame, names, n=4, cutoff=0.4)
+            hint = f"; did you mean {', '.join(close)}?" if close else ""
+            raise IiobsError(f"{self.name}: unknown frame '{frame}'{hint}")
+        return int(self.model.getFrameId(frame))
+
+    def frame_position(self, q, frame: str | None = None) -> np.ndarray:
+        """World position (m) of ``frame`` (default: :attr:`frame`, the end of the chain)."""
+        fid = self.frame_index if frame is None else self.frame_id(frame)
+        cfg = self.configuration(self._vec("q", q))
+        pin.forwardKinematics(self.model, self.data, cfg)
+        return pin.updateFramePlacement(self.model, self.data, fid).translation.copy()
+
+    def frame_jacobian(self, q, frame: str | None = None) -> np.ndarray:
+        """6 x nv Jacobian of ``frame``, world-aligned at the frame: rows (linear; angular)."""
+        fid = self.frame_index if frame is None else self.frame_id(frame)
+        cfg = self.configuration(self._vec("q", q))
+        return pin.computeFrameJacobian(self.model, self.data, cfg, fid, _LWA).copy()
+
+    # ---- dynamics (paper Eq. 1: M(q) qdd + C(q, qd) qd + g(q) = tau) ----------------------
+    def mass_matrix(self, q) -> np.ndarray:
+        """M(q) (nv x nv, symmetric, kg m^2), from CRBA."""
+        m = pin.crba(self.model, self.data, self.configuration(self._vec("q", q)))
+        # CRBA fills the upper triangle in C++; symmetrize so callers never depend on it.
+        return np.triu(m) + np.triu(m, 1).T
+
+    def coriolis_matrix(self, q, v) -> np.ndarray:
+        """C(q, v) in the Christoffel form, so Mdot - 2C is skew (property P2)."""
+        cfg = self.configuration(self._vec("q", q))
+        return pin.computeCoriolisMatrix(self.model, self.data, cfg, self._vec("v", v)).copy()
+
+    def gravity(self, q) -> np.ndarray:
+        """g(q) (N m), the generalized gravity torque."""
+        cfg = self.configuration(self._vec("q", q))
+        return pin.computeGeneralizedGravity(self.model, self.data, cfg).copy()
+
+    def forward_dynamics(self, q, v, tau) -> np.ndarray:
+        """qdd = M^-1 (tau - C(q, v) v - g(q)) (paper Eq. 2), one ABA call."""
+        cfg = self.configuration(self._vec("q", q))
+        return pin.aba(self.model, self.data, cfg, self._vec("v", v), self._vec("tau", tau))
+
+    def inverse_dynamics(self, q, v, a) -> np.ndarray:
+        """tau = M(q) a + C(q, v) v + g(q), one RNEA call."""
+        cfg = self.configuration(self._vec("q", q))
+        return pin.rnea(self.model, self.data, cfg, self._vec("v", v), self._vec("a", a))
+
+    def kinetic_energy(self, q, v) -> float:
+        """1/2 v^T M(q) v (J)."""
+        v = self._vec("v", v)
+        return 0.5 * float(v @ self.mass_matrix(q) @ v)
+
+    def __repr__(self) -> str:
+        return f"Robot({self.name!r}, nv={self.nv}, nq={self.nq}, frame={self.frame!r})"
+
+
+def load_robot(
+    source: str | os.PathLike,
+    locked_joints: Sequence[str] = (),
+    frame: str | None = None,
+    gravity: Sequence[float] | None = None,
+) -> Robot:
+    """Load a fixed-base robot from a URDF path, a bundled name or an example-robot-data name.
+
+    ``locked_joints`` are removed with Pinocchio's reduced model, fixed at the reference
+    configuration (the SRDF's for example-robot-data robots, else zero). ``frame`` is the frame
+    used for interaction forces (default: the last frame on the last joint). ``gravity``
+    overrides the world gravity vector (m/s^2; Pinocchio's default is (0, 0, -9.81)).
+    """
+    src = _resolve(source)
+    model, q_ref = _build_model(src)
+    model, q_ref = _lock(model, q_ref, list(locked_joints), src.label)
+    if model.nv == 0:
+        raise IiobsError(f"{src.label}: no movable joints (nothing to observe)")
+    if gravity is not None:
+        g = np.asarray(gravity, float)
+        if g.shape != (3,):
+            raise IiobsError(f"gravity must be a 3-vector, got shape {g.shape}")
+        model.gravity.linear = g
+    return Robot(model, src.name, src.urdf, q_ref, frame)

@@ -1,0 +1,1 @@
+"""URDF files shipped with iiobs (installed as the iiobs.robots package data)."""

@@ -1,0 +1,1 @@
+"""Scenario TOML files shipped with iiobs (installed as iiobs.scenarios package data)."""
