@@ -15,11 +15,13 @@ The state is (xi, r, sh): n + 2 numbers. It is stored as (xh, r, sh), the same s
 change of variables xh = xi + kx y, because the discrete update is exact in xh.
 
 Discrete time. With the paper's constants kx ~ 500 /s and ks reaches 1e5..1e6 /s: explicit Euler
-at 1 kHz diverges. :meth:`AugmentedIIObserver.step` freezes f, st and the gains over the sample
-(y linear between samples) and solves each linear part exactly: xh relaxes to
-(y+ - y)/dt + f/kx at rate kx, r relaxes (or grows) exponentially, sh relaxes to sigma + xh.f/ks at
-rate 2 ks; inside the projection band sh is advanced semi-implicitly and never below -eps. This is
-first order in dt, keeps r >= cr and sh >= -eps exactly, and is stable for any dt.
+at 1 kHz diverges. :meth:`AugmentedIIObserver.step` freezes f and the gains over the sample and
+solves each linear part exactly: y between samples is the parabola through both samples with the
+model's acceleration f, so xh - qdot decays like exp(-kx s); sigma moves linearly between its
+end values, so st relaxes to its quasi-steady value at rate 2 ks; r's equation, linear in r, is
+solved with the exact mean of |st|; inside the projection band sh is advanced semi-implicitly and
+never below -eps. This is first order in dt, keeps r >= cr and sh >= -eps exactly, and is stable
+for any dt.
 """
 
 from __future__ import annotations
@@ -75,6 +77,29 @@ def _phi(rate: float, dt: float) -> float:
     return -math.expm1(-x) / rate
 
 
+@njit(cache=True)
+def _mean_abs_relaxing(start: float, end: float, rate: float, dt: float) -> float:
+    """Mean over [0, dt] of |end + (start - end) exp(-rate s)|, crossing zero at most once."""
+    a = start - end
+    kappa = rate
+    if a == 0.0 or end * start >= 0.0:
+        return abs(end + a * _phi(kappa, dt) / dt)
+    # opposite signs: zero at s* with exp(-kappa s*) = -end / a (in (0, 1) here)
+    s_star = math.log(-a / end) / kappa
+    if s_star >= dt:
+        return abs(end + a * _phi(kappa, dt) / dt)
+    first = end * s_star + (a + end) / kappa
+    second = end * (dt - s_star) - (end + a * math.exp(-kappa * dt)) / kappa
+    return (abs(first) + abs(second)) / dt
+
+
+@njit(cache=True)
+def _xh_update(xh: float, y: float, y_prev: float, f: float, e: float, dt: float) -> float:
+    mean_qdot = (y - y_prev) / dt
+    half = 0.5 * f * dt
+    return mean_qdot + half + e * (xh - mean_qdot + half)
+
+
 _VEC = "float64[::1]"
 
 
@@ -98,28 +123,35 @@ def _advance(z, y_prev, y, u, f, dt, p) -> int:
     r = z[n]
     sh = z[n + 1]
     kx = gain_kx(r, sh, p)
+    # xh' = f + kx (qdot - xh). Between samples y is taken as the parabola through y_prev and y
+    # with the model's acceleration f: qdot(s) = (y - y_prev)/dt + f (s - dt/2). Then xh - qdot
+    # decays exactly like exp(-kx s), so xh+ = qdot(dt) + exp(-kx dt) (xh - qdot(0)): stable
+    # for any kx dt, and for large kx dt the finite difference advanced by the model to the
+    # sample time, (y - y_prev)/dt + f dt/2. First pass: sigma at both ends, nothing written.
+    e = math.exp(-kx * dt)
     sigma = 0.0
+    sigma_new = 0.0
     xf = 0.0
     for i in range(n):
         sigma += z[i] * z[i]
         xf += z[i] * f[i]
+        xh_new = _xh_update(z[i], y[i], y_prev[i], f[i], e, dt)
+        sigma_new += xh_new * xh_new
     st = sigma - sh
-    # sh' = 2 xh.f + 2 ks (sigma - sh): relaxes to sigma + xh.f/ks at rate 2 ks (stiff), so st
-    # does not stay frozen over the sample: st(s) = -xf/ks + (st + xf/ks) exp(-2 ks s).
+    # sh' = 2 xh.f + 2 ks (sigma - sh), with sigma = ||xh||^2 moving linearly over the sample:
+    # st' = sigma' - 2 xh.f - 2 ks st relaxes (stiffly, rate 2 ks) to st_inf, exactly.
     ks = gain_ks(sigma, r, kx, p)
     theta = 2.0 * (xf + ks * st)
-    st_end = -xf / ks
-    abs_st_mean = abs(st_end) + abs(st - st_end) * _phi(2.0 * ks, dt) / dt
-    # r' = -(kr/2 - a) r + kr cr / 2 with a = kr c^2 |st| / (4 lam1), |st| at its mean over the
-    # sample (an upper bound: r errs high, the safe side). Linear in r, solved exactly, and
-    # written so that r+ - cr is a sum of non-negative terms.
-    a = p[_KR] * p[_C] ** 2 * abs_st_mean / (4.0 * p[_LAM1])
+    st_inf = ((sigma_new - sigma) / dt - 2.0 * xf) / (2.0 * ks)
+    # r' = -(kr/2 - a) r + kr cr / 2 with a = kr c^2 |st| / (4 lam1), |st| at its exact mean over
+    # the sample. Linear in r, solved exactly, and written so that r+ - cr is a sum of
+    # non-negative terms.
+    a = p[_KR] * p[_C] ** 2 * _mean_abs_relaxing(st, st_inf, 2.0 * ks, dt) / (4.0 * p[_LAM1])
     rate_r = p[_KR] / 2.0 - a
     r_new = p[_CR] + (r - p[_CR]) * math.exp(-rate_r * dt) + p[_CR] * a * _phi(rate_r, dt)
     sh_new = -1.0
     if sh > 0.0 or theta >= 0.0:
-        target = sigma + xf / ks
-        sh_new = target + (sh - target) * math.exp(-2.0 * ks * dt)
+        sh_new = sigma_new - (st_inf + (st - st_inf) * math.exp(-2.0 * ks * dt))
     if sh_new < 0.0 and theta < 0.0:
         # Projection band [-eps, 0]: sh' = (1 + sh/eps) theta(sh), theta decreasing in sh.
         eps = p[_EPS]
@@ -131,18 +163,10 @@ def _advance(z, y_prev, y, u, f, dt, p) -> int:
         # rises as sh falls, so the true sh lies above this floor.
         floor = -eps + (sb + eps) * math.exp(theta_b * dt / eps)
         sh_new = max(implicit, floor)
-    if not (math.isfinite(r_new) and math.isfinite(sh_new)):
+    if not (math.isfinite(r_new) and math.isfinite(sh_new) and math.isfinite(sigma_new)):
         return 3
-    # xh' = f + kx (qdot - xh). Between samples y is taken as the parabola through y_prev and y
-    # with the model's acceleration f: qdot(s) = (y - y_prev)/dt + f (s - dt/2). Then
-    # xh - qdot decays exactly like exp(-kx s), so
-    # xh+ = qdot(dt) + exp(-kx dt) (xh - qdot(0)): stable for any kx dt, and for large kx dt
-    # the finite difference advanced by the model to the sample time, (y - y_prev)/dt + f dt/2.
-    e = math.exp(-kx * dt)
     for i in range(n):
-        mean_qdot = (y[i] - y_prev[i]) / dt
-        half = 0.5 * f[i] * dt
-        z[i] = mean_qdot + half + e * (z[i] - mean_qdot + half)
+        z[i] = _xh_update(z[i], y[i], y_prev[i], f[i], e, dt)
         y_prev[i] = y[i]
     z[n] = r_new
     z[n + 1] = sh_new

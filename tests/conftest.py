@@ -40,3 +40,36 @@ def planar() -> iiobs.Robot:
 
 
 PAPER_BOUNDS = iiobs.Bounds(lam1=0.3, lam2=20.0, c=5.0)
+
+
+def true_trajectory(r: iiobs.Robot, torque, q0, v0, duration: float, rtol: float = 1e-10):
+    """The robot integrated finely (DOP853, Pinocchio's ABA) under ``torque(t, q, v)``: a dense
+    solution t -> (q, v), independent of anything iiobs integrates itself."""
+    from scipy.integrate import solve_ivp
+
+    n = r.nv
+
+    def rhs(t, s):
+        q, v = s[:n], s[n:]
+        return np.concatenate([v, r.forward_dynamics(q, v, torque(t, q, v))])
+
+    sol = solve_ivp(rhs, (0.0, duration), np.concatenate([q0, v0]), method="DOP853",
+                    rtol=rtol, atol=rtol, dense_output=True)
+    assert sol.success, sol.message
+    return sol.sol
+
+
+def wobble(r: iiobs.Robot, q_center, amplitude: float = 1.0, seed: int = 0):
+    """A bounded torque history: gravity compensation, a PD spring to ``q_center`` (so the arm
+    stays in range) and sinusoids at a few Hz scaled by the arm's inertia."""
+    rng = np.random.default_rng(seed)
+    w = rng.uniform(1.0, 6.0, r.nv)
+    phase = rng.uniform(0, 2 * np.pi, r.nv)
+    scale = amplitude * np.diag(r.mass_matrix(q_center))
+
+    def torque(t, q, v):
+        M = np.diag(r.mass_matrix(q))
+        return (r.gravity(q) - M * (40.0 * (q - q_center) + 8.0 * v)
+                + scale * 20.0 * np.sin(w * t + phase))
+
+    return torque
