@@ -14,7 +14,7 @@ $(VENV)/.installed: pyproject.toml
 setup: $(VENV)/.installed
 
 demo: setup
-	$(VENV)/bin/iiobs bounds planar_2dof
+	$(VENV)/bin/iiobs run --out $(OUT)
 
 test: setup
 	$(PY) -m pytest

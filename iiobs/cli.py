@@ -44,6 +44,65 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
+def _cmd_run(args: argparse.Namespace) -> int:
+    import warnings
+    from pathlib import Path
+
+    from .metrics import compare_q1
+    from .plots import run_figures
+    from .scenario import arm_scenario, load_scenario, paper_scenario, resolve, simulate
+
+    if args.duration is not None and not args.duration > 0:
+        raise IiobsError(f"--duration must be a positive number of seconds, got {args.duration}")
+    if args.scenario:
+        scenario = load_scenario(args.scenario)
+    elif args.source:
+        scenario = arm_scenario(args.source)
+    else:
+        scenario = paper_scenario()
+    setup = resolve(scenario, slave_override=args.slave)
+    feedbacks = ["state", "observer"] if args.feedback == "both" else [args.feedback]
+    out = Path(args.out)
+    runs = {}
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        for fb in feedbacks:
+            runs[fb] = simulate(setup, fb, duration=args.duration, progress=True)
+    for w in caught:
+        print(f"iiobs: warning: {w.message}", file=sys.stderr)
+    metrics: dict = {"scenario": scenario.name, "master": setup.master.name,
+                     "slave": setup.slave.name, "nv": setup.master.nv}
+    for fb, res in runs.items():
+        res.save(out, fb)
+        metrics[fb] = res.metrics
+        metrics[f"{fb}_info"] = res.info
+    if "state" in runs and "observer" in runs:
+        metrics["state_vs_observer_q1_rms"] = compare_q1(runs["state"], runs["observer"])
+    figures = run_figures(runs, out, f"{scenario.name}: {setup.master.name} / {setup.slave.name}")
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=_json_default))
+    for fb, res in runs.items():
+        m = res.metrics
+        line = (f"{fb:>17}: stable={m['stable']} sync_error_max={m['sync_error_max']:.4f} rad "
+                f"contact_time={m['contact_time']} s wall={m['wall_s']:.1f} s")
+        if "est_error_max_after_0p5s" in m and m["est_error_max_after_0p5s"] is not None:
+            line += f" est_error_max_after_0p5s={m['est_error_max_after_0p5s']:.3g} rad/s"
+        print(line)
+        if res.diverged:
+            print(f"{'':>19}diverged at {res.diverged}")
+    if "state_vs_observer_q1_rms" in metrics:
+        print(f"state vs observer q_m1 RMS difference: {metrics['state_vs_observer_q1_rms']:.3g} rad")
+    print(f"wrote {out}/metrics.json, logs (npz, csv) and {len(figures)} figures")
+    return 0 if all(res.diverged is None for res in runs.values()) else 1
+
+
+def _json_default(obj):
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="iiobs",
@@ -58,6 +117,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--samples", type=int, default=None, help="quasi-random samples")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(func=_cmd_bounds)
+
+    p = sub.add_parser("run", help="delayed teleoperation (default: the paper's Section V)")
+    p.add_argument("source", nargs="?", help="robot for master and slave (default: the paper's)")
+    p.add_argument("--slave", help="a different slave robot (same nv)")
+    p.add_argument("--scenario", help="scenario TOML file")
+    p.add_argument("--feedback", choices=["observer", "state", "both"], default="both")
+    p.add_argument("--duration", type=float, help="simulated seconds (default: the scenario's)")
+    p.add_argument("--out", default="out", help="output folder (default: out/)")
+    p.set_defaults(func=_cmd_run)
     return parser
 
 

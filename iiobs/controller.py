@@ -1,0 +1,122 @@
+"""P+d control over delayed positions (paper Eq. 4) and its gain condition (Eq. 14).
+
+    tau_i = -p (q_i - q_j(t - d_j(t))) - k_i qdot_hat_i + g_i(q_i),   i, j in {m, s}
+    Eq. 14:  k_i >= dbar_i omega_i + dbar_j p^2 / (4 omega_j) + k_i / alpha_i,   alpha_i > 1
+
+The paper's gains are scalars. Here p and k may also be per-joint vectors (the same p on both
+sides): the proof carries over joint by joint with a diagonal P, and Eq. 14 is then checked per
+joint. That generalisation is beyond the paper; scalars reproduce it exactly.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import IiobsError
+
+
+def _gain(name: str, value, nv: int) -> np.ndarray:
+    arr = np.asarray(value, float)
+    if arr.ndim == 0:
+        arr = np.full(nv, float(arr))
+    if arr.shape != (nv,) or not np.all(np.isfinite(arr)) or np.any(arr < 0):
+        raise IiobsError(f"gain {name} must be a non-negative number or {nv} of them, got {value!r}")
+    return arr
+
+
+@dataclass(frozen=True)
+class PDGains:
+    """Eq. 4 gains and the Eq. 14 design constants; defaults are the paper's Section V values.
+
+    p (N m/rad) is shared by both sides; k_master, k_slave (N m s/rad) are the damping gains;
+    omega_* > 0 and alpha_* > 1 are the constants of the stability proof.
+    """
+
+    p: float | tuple = 100.0
+    k_master: float | tuple = 20.0
+    k_slave: float | tuple = 20.0
+    omega_master: float | tuple = 50.0
+    omega_slave: float | tuple = 50.0
+    alpha_master: float = 4.0
+    alpha_slave: float = 4.0
+
+    def __post_init__(self) -> None:
+        for name in ("omega_master", "omega_slave"):
+            v = np.asarray(getattr(self, name), float)
+            if not (np.all(np.isfinite(v)) and np.all(v > 0)):
+                raise IiobsError(f"{name} must be > 0, got {getattr(self, name)!r}")
+        for name in ("alpha_master", "alpha_slave"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 1):
+                raise IiobsError(f"{name} must be > 1 (paper Eq. 6), got {v!r}")
+
+    def vectors(self, nv: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(p, k_master, k_slave) as per-joint arrays of size nv."""
+        return (_gain("p", self.p, nv), _gain("k_master", self.k_master, nv),
+                _gain("k_slave", self.k_slave, nv))
+
+
+@dataclass(frozen=True)
+class GainCheck:
+    """Eq. 14 evaluated: required k per side (per joint) and the margins k - required."""
+
+    required_master: np.ndarray
+    required_slave: np.ndarray
+    margin_master: np.ndarray
+    margin_slave: np.ndarray
+
+    @property
+    def satisfied(self) -> bool:
+        tol = 1e-9
+        return bool(np.all(self.margin_master >= -tol * (1 + np.abs(self.required_master)))
+                    and np.all(self.margin_slave >= -tol * (1 + np.abs(self.required_slave))))
+
+    def as_dict(self) -> dict:
+        return {
+            "satisfied": self.satisfied,
+            "margin_master": self.margin_master.tolist(),
+            "margin_slave": self.margin_slave.tolist(),
+            "required_master": self.required_master.tolist(),
+            "required_slave": self.required_slave.tolist(),
+        }
+
+    def describe(self) -> str:
+        return (f"Eq. 14 margins (k - required): master min {self.margin_master.min():.4g}, "
+                f"slave min {self.margin_slave.min():.4g} N m s/rad")
+
+
+def check_gains(gains: PDGains, dbar_master: float, dbar_slave: float, nv: int = 1) -> GainCheck:
+    """Eq. 14 for both sides, with the delay bounds dbar (s)."""
+    p, km, ks = gains.vectors(nv)
+    wm, ws = _gain("omega_master", gains.omega_master, nv), _gain("omega_slave", gains.omega_slave, nv)
+    req_m = dbar_master * wm + dbar_slave * p**2 / (4 * ws) + km / gains.alpha_master
+    req_s = dbar_slave * ws + dbar_master * p**2 / (4 * wm) + ks / gains.alpha_slave
+    return GainCheck(req_m, req_s, km - req_m, ks - req_s)
+
+
+def design_damping(
+    dbar_master: float, dbar_slave: float, p, omega_master=50.0, omega_slave=50.0,
+    alpha_master: float = 4.0, alpha_slave: float = 4.0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The smallest k_master, k_slave satisfying Eq. 14 (equality), per joint of ``p``:
+    k_i (1 - 1/alpha_i) = dbar_i omega_i + dbar_j p^2 / (4 omega_j)  (N m s/rad)."""
+    PDGains(p=p, omega_master=omega_master, omega_slave=omega_slave,
+            alpha_master=alpha_master, alpha_slave=alpha_slave)  # validates
+    p = np.atleast_1d(np.asarray(p, float))
+    wm, ws = np.asarray(omega_master, float), np.asarray(omega_slave, float)
+    base_m = dbar_master * wm + dbar_slave * p**2 / (4 * ws)
+    base_s = dbar_slave * ws + dbar_master * p**2 / (4 * wm)
+    return base_m / (1 - 1 / alpha_master), base_s / (1 - 1 / alpha_slave)
+
+
+def pd_torque(out: np.ndarray, q: np.ndarray, qdot_hat: np.ndarray, q_remote_delayed: np.ndarray,
+              p: np.ndarray, k: np.ndarray, gravity: np.ndarray) -> np.ndarray:
+    """Eq. 4 into ``out``: -p (q - q_remote(t - d)) - k qdot_hat + g(q) (N m)."""
+    np.subtract(q, q_remote_delayed, out=out)
+    out *= -p
+    out -= k * qdot_hat
+    out += gravity
+    return out

@@ -1,0 +1,85 @@
+"""The human operator on the master and the environment (a wall) on the slave.
+
+Both are Cartesian forces (N) at a frame, mapped to joint torques through J^T (paper Eq. 1:
+tau_h = J_m^T F_h, tau_e = J_s^T F_e).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import IiobsError
+
+
+def _direction(name: str, value) -> np.ndarray:
+    v = np.asarray(value, float)
+    if v.shape != (3,) or not np.all(np.isfinite(v)) or np.linalg.norm(v) == 0:
+        raise IiobsError(f"{name} must be a non-zero 3-vector, got {value!r}")
+    return v / np.linalg.norm(v)
+
+
+def _nonneg(name: str, value: float) -> float:
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+        raise IiobsError(f"{name} must be a finite number >= 0, got {value!r}")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class HumanForce:
+    """F_h(t) = (offset + amplitude sin(2 pi frequency t)) * axis, in the world frame (N).
+
+    The paper's operator: 4 sin(pi t / 20) + 1 N along y (frequency 1/40 Hz).
+    ``frame`` is where it acts on the master (None: the robot's default frame).
+    """
+
+    axis: tuple = (0.0, 1.0, 0.0)
+    amplitude: float = 4.0
+    offset: float = 1.0
+    frequency_hz: float = 1.0 / 40.0
+    frame: str | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "axis", tuple(_direction("human axis", self.axis)))
+        for name in ("amplitude", "offset", "frequency_hz"):
+            if not math.isfinite(getattr(self, name)):
+                raise IiobsError(f"human {name} must be finite, got {getattr(self, name)!r}")
+
+    def magnitude(self, t: float) -> float:
+        return self.offset + self.amplitude * math.sin(2 * math.pi * self.frequency_hz * t)
+
+
+@dataclass(frozen=True)
+class Wall:
+    """A plane through ``point`` with unit ``normal`` pointing into the wall; spring-damper
+    (stiffness N/m, damping N s/m) on the penetration depth, acting only in contact and only
+    pushing out: it never pulls the frame into the wall."""
+
+    point: tuple = (0.0, 2.0, 0.0)
+    normal: tuple = (0.0, 1.0, 0.0)
+    stiffness: float = 1000.0
+    damping: float = 100.0
+    frame: str | None = None
+
+    def __post_init__(self) -> None:
+        p = np.asarray(self.point, float)
+        if p.shape != (3,) or not np.all(np.isfinite(p)):
+            raise IiobsError(f"wall point must be a finite 3-vector, got {self.point!r}")
+        object.__setattr__(self, "point", tuple(p))
+        object.__setattr__(self, "normal", tuple(_direction("wall normal", self.normal)))
+        _nonneg("wall stiffness", self.stiffness)
+        _nonneg("wall damping", self.damping)
+
+    def penetration(self, position: np.ndarray) -> float:
+        """Depth (m) of ``position`` inside the wall; <= 0 outside."""
+        return float(np.dot(np.subtract(position, self.point), self.normal))
+
+    def force(self, position: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+        """The wall's force on the frame (N, world): zero outside, never pulling inward."""
+        depth = self.penetration(position)
+        if depth <= 0.0:
+            return np.zeros(3)
+        push = self.stiffness * depth + self.damping * float(np.dot(velocity, self.normal))
+        return -max(push, 0.0) * np.asarray(self.normal)

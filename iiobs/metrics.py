@@ -1,0 +1,85 @@
+"""Summary numbers of a teleoperation run (rad, rad/s, s, N m)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .teleop import TeleopResult
+
+#: Times (s) at which positions are reported.
+SAMPLE_TIMES = (5.0, 10.0, 20.0, 30.0, 40.0)
+
+
+def _finite_or_none(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+def _rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(x**2))) if x.size else math.nan
+
+
+def run_metrics(result: TeleopResult, settle: float = 0.5) -> dict:
+    """Synchronisation, estimation, contact and stability metrics of one run.
+
+    ``est_error_*`` compare the estimate with the true velocity (both sides, Euclidean norm per
+    sample); ``_after_0p5s`` skips the first ``settle`` seconds of convergence.
+    """
+    t, s = result.t, result.series
+    sync = np.linalg.norm(s["q_master"] - s["q_slave"], axis=1)
+    contact = np.flatnonzero(s["contact"] > 0)
+    est = np.maximum(np.linalg.norm(s["qd_master"] - s["xh_master"], axis=1),
+                     np.linalg.norm(s["qd_slave"] - s["xh_slave"], axis=1))
+    after = t > settle
+    observed = "observer" in (result.info["estimator_master"], result.info["estimator_slave"])
+    torque = np.maximum(np.abs(s["tau_master"]).max(axis=1), np.abs(s["tau_slave"]).max(axis=1))
+
+    def sample(name: str) -> list:
+        out = []
+        for ts in SAMPLE_TIMES:
+            if ts <= t[-1] + 1e-9:
+                out.append(s[name][min(np.searchsorted(t, ts - 1e-9), t.size - 1)].tolist())
+        return out
+
+    kx = np.concatenate([s["kx_master"], s["kx_slave"]])
+    metrics = {
+        "stable": result.diverged is None,
+        "diverged": result.diverged,
+        "simulated_s": float(t[-1]) if t.size else 0.0,
+        "sync_error_max": float(sync.max()),
+        "sync_error_rms": _rms(sync),
+        "contact_time": float(t[contact[0]]) if contact.size else None,
+        "contact_duration_s": float(contact.size * (t[1] - t[0])) if contact.size and t.size > 1 else 0.0,
+        "released": bool(contact.size and contact[-1] < t.size - 1),
+        "q_master_at_contact": s["q_master"][contact[0]].tolist() if contact.size else None,
+        "q_master": sample("q_master"),
+        "q_slave": sample("q_slave"),
+        "sample_times": [ts for ts in SAMPLE_TIMES if ts <= t[-1] + 1e-9],
+        "max_joint_motion": float(np.abs(s["q_master"] - s["q_master"][0]).max()),
+        "torque_peak": float(torque.max()),
+        "gain_condition_satisfied": result.info["gain_condition"]["satisfied"],
+        "wall_s": result.info["wall_clock_s"],
+        "realtime_factor": result.info["realtime_factor"],
+    }
+    if observed:
+        metrics.update(
+            est_error_max_after_0p5s=float(est[after].max()) if after.any() else None,
+            est_error_rms=_rms(est),
+            r_min=_finite_or_none(np.nanmin([s["r_master"].min(), s["r_slave"].min()])),
+            r_max=_finite_or_none(np.nanmax([s["r_master"].max(), s["r_slave"].max()])),
+            sigma_hat_min=_finite_or_none(
+                np.nanmin([s["sigma_hat_master"].min(), s["sigma_hat_slave"].min()])),
+            kx_min=_finite_or_none(np.nanmin(kx)),
+            kx_max=_finite_or_none(np.nanmax(kx)),
+        )
+    elif result.info["estimator_master"] != "state":
+        metrics.update(est_error_max_after_0p5s=float(est[after].max()) if after.any() else None,
+                       est_error_rms=_rms(est))
+    return metrics
+
+
+def compare_q1(a: TeleopResult, b: TeleopResult) -> float:
+    """RMS over the common time of a's q_m1 minus b's q_m1 (rad)."""
+    n = min(a.t.size, b.t.size)
+    return _rms(a["q_master"][:n, 0] - b["q_master"][:n, 0])

@@ -1,0 +1,116 @@
+"""Figures of teleoperation runs (PNG, matplotlib's Agg backend: no display needed)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .teleop import TeleopResult  # noqa: E402
+
+
+def moving_joint(result: TeleopResult) -> int:
+    """The joint that moves most on the master (joint 1, index 0, on the paper's arm)."""
+    q = result["q_master"]
+    return int(np.argmax(np.abs(q - q[0]).max(axis=0)))
+
+
+def _shade_contact(ax, result: TeleopResult) -> None:
+    c = result["contact"] > 0
+    if c.any():
+        ax.fill_between(result.t, 0, 1, where=c, color="0.9", transform=ax.get_xaxis_transform(),
+                        label="slave in contact", zorder=0)
+
+
+def positions(runs: dict[str, TeleopResult], path: Path, joint: int, title: str) -> Path:
+    """Figure 1: q_m and q_s of one joint, for each feedback."""
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    styles = {"state": ("C0", "C1", "-"), "observer": ("C2", "C3", "--"),
+              "finite_difference": ("C4", "C5", ":")}
+    first = next(iter(runs.values()))
+    _shade_contact(ax, first)
+    tag = {"state": "s", "observer": "o", "finite_difference": "fd"}
+    for name, res in runs.items():
+        cm, cs, ls = styles[name]
+        ax.plot(res.t, res["q_master"][:, joint], color=cm, ls=ls, lw=1.6,
+                label=f"master $q^{{{tag[name]}}}_{{m{joint + 1}}}$ ({name})")
+        ax.plot(res.t, res["q_slave"][:, joint], color=cs, ls=ls, lw=1.6,
+                label=f"slave $q^{{{tag[name]}}}_{{s{joint + 1}}}$ ({name})")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel(f"joint {joint + 1} position (rad)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def velocity_estimate(res: TeleopResult, side: str, path: Path, joint: int, title: str) -> Path:
+    """Figures 2 and 3: true and estimated velocity of one joint, and the estimation error."""
+    x, xh = res[f"qd_{side}"][:, joint], res[f"xh_{side}"][:, joint]
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
+    a1.plot(res.t, x, lw=2.2, color="C0", label=f"actual $x_{{{side[0]}{joint + 1}}}$")
+    a1.plot(res.t, xh, lw=1.2, ls="--", color="C3", label=f"estimate $\\hat x_{{{side[0]}{joint + 1}}}$")
+    a1.set_ylabel("velocity (rad/s)")
+    a1.legend(fontsize=8)
+    a1.grid(alpha=0.3)
+    a1.set_title(title)
+    err = np.abs(x - xh)
+    a2.semilogy(res.t, np.maximum(err, 1e-12), color="C2",
+                label=f"$|\\tilde x_{{{side[0]}{joint + 1}}}|$")
+    a2.set_ylabel("|estimation error| (rad/s)")
+    a2.set_xlabel("time (s)")
+    a2.grid(alpha=0.3, which="both")
+    a2.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def delays_and_forces(res: TeleopResult, path: Path, title: str) -> Path:
+    """Delays d_m(t), d_s(t); human force along its axis and wall force magnitude."""
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
+    a1.plot(res.t, res["delay_master"], label="$d_m$ (master to slave)")
+    a1.plot(res.t, res["delay_slave"], label="$d_s$ (slave to master)")
+    a1.set_ylabel("delay (s)")
+    a1.legend(fontsize=8)
+    a1.grid(alpha=0.3)
+    a1.set_title(title)
+    _shade_contact(a2, res)
+    fh = res["force_human"]
+    axis = fh[np.argmax(np.linalg.norm(fh, axis=1))]
+    axis = axis / np.linalg.norm(axis) if np.linalg.norm(axis) > 0 else axis
+    a2.plot(res.t, fh @ axis, label="human force along its axis $F_h$")
+    a2.plot(res.t, np.linalg.norm(res["force_wall"], axis=1), label="wall force $|F_e|$")
+    a2.set_ylabel("force (N)")
+    a2.set_xlabel("time (s)")
+    a2.legend(fontsize=8)
+    a2.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def run_figures(runs: dict[str, TeleopResult], out: Path, title: str) -> list[Path]:
+    """Figures 1-3 and the delays-and-forces figure for one scenario's runs."""
+    out.mkdir(parents=True, exist_ok=True)
+    first = next(iter(runs.values()))
+    joint = moving_joint(first)
+    paths = [positions(runs, out / "fig1_positions.png", joint, f"{title}: joint {joint + 1}")]
+    est = runs.get("observer") or runs.get("finite_difference")
+    if est is not None:
+        label = est.info["feedback"]
+        paths.append(velocity_estimate(est, "master", out / "fig2_master_velocity.png", joint,
+                                       f"{title}: master, {label} feedback"))
+        paths.append(velocity_estimate(est, "slave", out / "fig3_slave_velocity.png", joint,
+                                       f"{title}: slave, {label} feedback"))
+    paths.append(delays_and_forces(first, out / "fig4_delays_forces.png", title))
+    return paths

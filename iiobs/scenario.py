@@ -1,0 +1,449 @@
+"""Scenarios: a teleoperation setup as a TOML file, resolved against the robots and run.
+
+The paper's Section V is ``scenarios/paper.toml`` (what ``iiobs run`` runs with no file). For a
+robot SOURCE, ``scenarios/<name>.toml`` is used when it ships, else :func:`arm_scenario` builds
+one from the model: end-effector force along the most mobile world axis at the start, a wall a
+little beyond the start, gravity on and compensated, bounds estimated, gains scaled to inertia.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import sys
+import warnings
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from .bounds import Bounds, estimate_bounds
+from .controller import PDGains, design_damping
+from .delay import ConstantDelay, DelayProfile, JitterDelay, SinusoidalDelay, TraceDelay
+from .environment import HumanForce, Wall
+from .errors import IiobsError
+from .estimators import FiniteDifference, TrueVelocity
+from .metrics import run_metrics
+from .observer import AugmentedIIObserver
+from .robot import Robot, load_robot
+from .teleop import Teleoperator, TeleopResult
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+SCENARIO_DIR = Path(str(resources.files("iiobs.scenarios")))
+FEEDBACKS = ("state", "observer", "finite_difference")
+
+_num = (int, float)
+
+
+def _is_num(v) -> bool:
+    return isinstance(v, _num) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _vec_or(*words: str) -> Callable[[Any], bool]:
+    return lambda v: v in words or (isinstance(v, list) and all(_is_num(x) for x in v))
+
+
+def _num_or(*words: str) -> Callable[[Any], bool]:
+    return lambda v: v in words or _is_num(v)
+
+
+def _num_vec_or(*words: str) -> Callable[[Any], bool]:
+    return lambda v: _num_or(*words)(v) or _vec_or()(v)
+
+
+_POS = lambda v: _is_num(v) and v > 0  # noqa: E731
+_BOOL = lambda v: isinstance(v, bool)  # noqa: E731
+_STR = lambda v: isinstance(v, str)  # noqa: E731
+_OPT_STR = lambda v: v is None or isinstance(v, str)  # noqa: E731
+_VEC3 = lambda v: isinstance(v, list) and len(v) == 3 and all(_is_num(x) for x in v)  # noqa: E731
+
+#: section -> key -> (default, validator, what it must be)
+SCHEMA: dict[str, dict[str, tuple]] = {
+    "": {"name": ("scenario", _STR, "a string"), "duration": (40.0, _POS, "a number > 0")},
+    "robots": {
+        "master": (None, _STR, "a URDF path or robot name"),
+        "slave": (None, _OPT_STR, "a URDF path or robot name"),
+        "locked_joints": ([], lambda v: isinstance(v, list) and all(map(_STR, v)), "a list of joint names"),
+        "frame": (None, _OPT_STR, "a frame name"),
+        "gravity": (True, _BOOL, "true or false"),
+    },
+    "initial": {
+        "q_master": ("reference", _vec_or("reference"), "'reference' or a list of numbers"),
+        "q_slave": ("reference", _vec_or("reference"), "'reference' or a list of numbers"),
+        "v_master": ("zero", _vec_or("zero"), "'zero' or a list of numbers"),
+        "v_slave": ("zero", _vec_or("zero"), "'zero' or a list of numbers"),
+    },
+    "control": {
+        "rate_hz": (1000.0, _POS, "a number > 0"),
+        "plant_dt": ("auto", _num_or("auto"), "'auto' or a number > 0"),
+        "p": (100.0, _num_vec_or("inertia"), "a number, a list, or 'inertia'"),
+        "bandwidth": (10.0, _POS, "a number > 0 (rad/s)"),
+        "k_master": ("eq14", _num_vec_or("eq14"), "a number, a list, or 'eq14'"),
+        "k_slave": ("eq14", _num_vec_or("eq14"), "a number, a list, or 'eq14'"),
+        "omega_master": (50.0, _POS, "a number > 0"),
+        "omega_slave": (50.0, _POS, "a number > 0"),
+        "alpha_master": (4.0, lambda v: _is_num(v) and v > 1, "a number > 1"),
+        "alpha_slave": (4.0, lambda v: _is_num(v) and v > 1, "a number > 1"),
+        "log_every": (1, lambda v: isinstance(v, int) and v >= 1, "an integer >= 1"),
+    },
+    "observer": {
+        "bounds": ("estimate", lambda v: v == "estimate" or isinstance(v, dict), "'estimate' or {lam1, lam2, c}"),
+        "margin": (0.05, lambda v: _is_num(v) and 0 <= v < 1, "a fraction in [0, 1)"),
+        "cr": (1.0, _POS, "a number > 0"),
+        "kr": (5.0, _POS, "a number > 0"),
+        "eps": (0.1, lambda v: _is_num(v) and 0 < v < 1, "a number in (0, 1)"),
+        "r0": (2.0, _POS, "a number > 0"),
+        "xh0_master": ("zero", _vec_or("zero"), "'zero' or a list of numbers"),
+        "xh0_slave": ("zero", _vec_or("zero"), "'zero' or a list of numbers"),
+        "kx_max": ("none", _num_or("none", "rate"), "'none', 'rate' or a number > 0"),
+        "measure_interaction": (True, _BOOL, "true or false"),
+        "fd_cutoff_hz": (50.0, _POS, "a number > 0"),
+    },
+    "delay.master": {},
+    "delay.slave": {},
+    "human": {
+        "enabled": (True, _BOOL, "true or false"),
+        "axis": ("auto", lambda v: v == "auto" or _VEC3(v), "'auto' or a 3-vector"),
+        "amplitude": ("auto", _num_or("auto"), "'auto' or a number (N)"),
+        "offset": ("auto", _num_or("auto"), "'auto' or a number (N)"),
+        "frequency_hz": (1.0 / 40.0, _POS, "a number > 0"),
+        "acceleration": (0.8, _POS, "a number > 0 (m/s^2, for amplitude = 'auto')"),
+    },
+    "wall": {
+        "enabled": (True, _BOOL, "true or false"),
+        "point": ("auto", lambda v: v == "auto" or _VEC3(v), "'auto' or a 3-vector"),
+        "normal": ("human", lambda v: v == "human" or _VEC3(v), "'human' or a 3-vector"),
+        "offset": (0.05, lambda v: _is_num(v), "a number (m beyond the slave's start)"),
+        "stiffness": (1000.0, lambda v: _is_num(v) and v >= 0, "a number >= 0 (N/m)"),
+        "damping": (100.0, lambda v: _is_num(v) and v >= 0, "a number >= 0 (N s/m)"),
+    },
+}
+
+DELAY_SCHEMA: dict[str, dict[str, tuple]] = {
+    "constant": {"delay": (0.0, lambda v: _is_num(v) and v >= 0, "a number >= 0 (s)")},
+    "sinusoidal": {
+        "mean": (None, lambda v: _is_num(v) and v >= 0, "a number >= 0 (s)"),
+        "amplitude": (None, lambda v: _is_num(v) and v >= 0, "a number >= 0 (s)"),
+        "frequency_hz": (0.5, lambda v: _is_num(v) and v >= 0, "a number >= 0"),
+        "phase": (0.0, _is_num, "a number (rad)"),
+    },
+    "jitter": {
+        "mean": (None, lambda v: _is_num(v) and v >= 0, "a number >= 0 (s)"),
+        "amplitude": (None, lambda v: _is_num(v) and v >= 0, "a number >= 0 (s)"),
+        "bandwidth_hz": (2.0, _POS, "a number > 0"),
+        "components": (6, lambda v: isinstance(v, int) and v >= 1, "an integer >= 1"),
+        "seed": (0, lambda v: isinstance(v, int), "an integer"),
+    },
+    "trace": {"file": (None, _STR, "a CSV file of (time, delay)")},
+}
+
+
+@dataclass
+class Scenario:
+    """A resolved scenario: every section's values, defaults filled in."""
+
+    values: dict[str, dict[str, Any]]
+    source: str
+
+    def __getitem__(self, section: str) -> dict[str, Any]:
+        return self.values[section]
+
+    @property
+    def name(self) -> str:
+        return self.values[""]["name"]
+
+
+def _section(table: dict, schema: dict, where: str, source: str) -> dict:
+    unknown = sorted(set(table) - set(schema))
+    if unknown:
+        raise IiobsError(f"{source}: unknown key '{unknown[0]}' in [{where}] "
+                         f"(allowed: {', '.join(schema)})")
+    out = {}
+    for key, (default, ok, what) in schema.items():
+        value = table.get(key, default)
+        if key not in table and default is None and what.startswith(("a URDF", "a CSV", "a number")):
+            if where in ("robots",) and key == "slave":
+                out[key] = None
+                continue
+            raise IiobsError(f"{source}: [{where}] needs '{key}' ({what})")
+        if key in table and not ok(value):
+            raise IiobsError(f"{source}: [{where}] {key} = {value!r} must be {what}")
+        out[key] = copy.deepcopy(value)
+    return out
+
+
+def parse_scenario(data: dict, source: str) -> Scenario:
+    """Validate a scenario table (as read from TOML): unknown keys and bad values are errors."""
+    sections = {k: v for k, v in data.items() if isinstance(v, dict)}
+    top = {k: v for k, v in data.items() if not isinstance(v, dict)}
+    delays = sections.pop("delay", {})
+    known = set(SCHEMA) - {"", "delay.master", "delay.slave"}
+    for key in sections:
+        if key not in known:
+            raise IiobsError(f"{source}: unknown section [{key}] (allowed: "
+                             f"{', '.join(sorted(known | {'delay'}))})")
+    values = {"": _section(top, SCHEMA[""], "top level", source)}
+    for name in known:
+        values[name] = _section(sections.get(name, {}), SCHEMA[name], name, source)
+    if not isinstance(delays, dict) or set(delays) - {"master", "slave"}:
+        raise IiobsError(f"{source}: [delay] takes only [delay.master] and [delay.slave]")
+    for side in ("master", "slave"):
+        table = dict(delays.get(side, {"kind": "constant", "delay": 0.0}))
+        kind = table.pop("kind", None)
+        if kind not in DELAY_SCHEMA:
+            raise IiobsError(f"{source}: [delay.{side}] kind must be one of "
+                             f"{', '.join(DELAY_SCHEMA)}, got {kind!r}")
+        values[f"delay.{side}"] = {"kind": kind, **_section(table, DELAY_SCHEMA[kind],
+                                                            f"delay.{side}", source)}
+    if values["robots"]["master"] is None:
+        raise IiobsError(f"{source}: [robots] needs 'master'")
+    return Scenario(values, source)
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    path = Path(path)
+    if not path.is_file():
+        raise IiobsError(f"{path}: no such scenario file")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise IiobsError(f"{path}: bad TOML ({exc})") from None
+    return parse_scenario(data, str(path))
+
+
+def paper_scenario() -> Scenario:
+    """Section V of the paper, from the shipped ``scenarios/paper.toml``."""
+    return load_scenario(SCENARIO_DIR / "paper.toml")
+
+
+def arm_scenario(source: str) -> Scenario:
+    """The default scenario for a robot: its shipped ``scenarios/<name>.toml``, or one built
+    from the model (auto force axis and amplitude, wall beyond the start, estimated bounds,
+    gains scaled to the arm's inertia, the paper's delays)."""
+    shipped = SCENARIO_DIR / f"{Path(source).stem}.toml"
+    if shipped.is_file() and not Path(source).is_file():
+        return load_scenario(shipped)
+    data = dict(_arm_defaults(), name=Path(source).stem)
+    data["robots"] = {"master": str(source)}
+    return parse_scenario(data, f"default scenario for {source}")
+
+
+def _arm_defaults() -> dict:
+    paper = tomllib.loads((SCENARIO_DIR / "paper.toml").read_text())
+    return {"duration": paper["duration"], "delay": paper["delay"],
+            "control": {"p": "inertia", "k_master": "eq14", "k_slave": "eq14"},
+            "observer": {"bounds": "estimate"}}
+
+
+# ---- resolution ---------------------------------------------------------------------------
+def make_delay(spec: dict, source: str) -> DelayProfile:
+    kind = spec["kind"]
+    params = {k: v for k, v in spec.items() if k != "kind"}
+    if kind == "constant":
+        return ConstantDelay(params["delay"])
+    if kind == "sinusoidal":
+        return SinusoidalDelay(params["mean"], params["amplitude"], params["frequency_hz"],
+                               params["phase"])
+    if kind == "jitter":
+        return JitterDelay(**params)
+    path = Path(params["file"])
+    if not path.is_absolute() and Path(source).parent.joinpath(path).is_file():
+        path = Path(source).parent / path
+    return TraceDelay.from_csv(path)
+
+
+def _vector(value, default: np.ndarray, name: str, n: int) -> np.ndarray:
+    if isinstance(value, str):
+        return default.copy()
+    arr = np.asarray(value, float)
+    if arr.shape != (n,):
+        raise IiobsError(f"{name} must have {n} entries, got {len(value)}")
+    return arr
+
+
+def mobility_axis(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, float]:
+    """The world axis (+x, +y or +z) along which the frame is lightest at q, and its effective
+    mass (kg): the largest diagonal entry of J M^-1 J^T."""
+    J = robot.frame_jacobian(q)[:3]
+    mobility = np.diag(J @ np.linalg.solve(robot.mass_matrix(q), J.T))
+    i = int(np.argmax(mobility))
+    if mobility[i] <= 0:
+        raise IiobsError(f"{robot.name}: frame {robot.frame} cannot move at the start pose")
+    return np.eye(3)[i], 1.0 / mobility[i]
+
+
+@dataclass
+class Setup:
+    """Everything a run needs, resolved from a scenario."""
+
+    scenario: Scenario
+    master: Robot
+    slave: Robot
+    bounds_master: Bounds
+    bounds_slave: Bounds
+    gains: PDGains
+    delay_master: DelayProfile
+    delay_slave: DelayProfile
+    human: HumanForce | None
+    wall: Wall | None
+    q0_master: np.ndarray
+    q0_slave: np.ndarray
+    v0_master: np.ndarray
+    v0_slave: np.ndarray
+
+
+def resolve(scenario: Scenario, slave_override: str | None = None) -> Setup:
+    """Load the robots, compute what is 'auto', and check the delays and gains."""
+    sc, src = scenario, scenario.source
+    rob = sc["robots"]
+    gravity = None if rob["gravity"] else (0.0, 0.0, 0.0)
+
+    def load(name: str) -> Robot:
+        return load_robot(name, locked_joints=rob["locked_joints"], frame=rob["frame"],
+                          gravity=gravity)
+
+    # Two loads even for one model: each plant needs its own Pinocchio data.
+    master = load(rob["master"])
+    slave = load(slave_override or rob["slave"] or rob["master"])
+    if master.nv != slave.nv:
+        raise IiobsError(
+            f"master {master.name} has nv = {master.nv} but slave {slave.name} has nv = "
+            f"{slave.nv}: joint-space P+d coupling needs the same number of joints"
+        )
+    n = master.nv
+    ini = sc["initial"]
+    q0m = _vector(ini["q_master"], master.q_reference, "initial q_master", n)
+    q0s = _vector(ini["q_slave"], slave.q_reference, "initial q_slave", n)
+    v0m = _vector(ini["v_master"], np.zeros(n), "initial v_master", n)
+    v0s = _vector(ini["v_slave"], np.zeros(n), "initial v_slave", n)
+    duration = sc[""]["duration"]
+    dm, ds = make_delay(sc["delay.master"], src), make_delay(sc["delay.slave"], src)
+    dm.check(duration)
+    ds.check(duration)
+
+    ob = sc["observer"]
+    cache: dict[str, Bounds] = {}
+
+    def bounds_of(robot: Robot) -> Bounds:
+        if isinstance(ob["bounds"], dict):
+            spec = ob["bounds"]
+            unknown = set(spec) - {"lam1", "lam2", "c"}
+            if unknown or len(spec) != 3:
+                raise IiobsError(f"{src}: [observer] bounds takes lam1, lam2, c, got {sorted(spec)}")
+            return Bounds(**{k: float(v) for k, v in spec.items()})
+        if robot.name not in cache:
+            cache[robot.name] = estimate_bounds(robot, margin=ob["margin"])
+        return cache[robot.name]
+
+    ctl = sc["control"]
+    if ctl["p"] == "inertia":
+        # Beyond the paper: per-joint p = bandwidth^2 * M_jj at the start (geometric mean of
+        # both arms), so one rule moves a 1 kg m^2 shoulder and a 1e-3 kg m^2 wrist alike, with
+        # omega_j = p_j / 2, the choice that makes Eq. 14 cheapest for each joint.
+        mm = np.sqrt(np.diag(master.mass_matrix(q0m)) * np.diag(slave.mass_matrix(q0s)))
+        p = ctl["bandwidth"] ** 2 * mm
+        omega_m = omega_s = p / 2
+    else:
+        p = np.asarray(ctl["p"], float)
+        omega_m, omega_s = ctl["omega_master"], ctl["omega_slave"]
+    km, ks = design_damping(dm.dbar, ds.dbar, p, omega_m, omega_s, ctl["alpha_master"],
+                            ctl["alpha_slave"])
+    if ctl["k_master"] != "eq14":
+        km = ctl["k_master"]
+    if ctl["k_slave"] != "eq14":
+        ks = ctl["k_slave"]
+
+    def as_gain(v):
+        arr = np.atleast_1d(np.asarray(v, float))
+        return float(arr[0]) if arr.size == 1 else tuple(arr.tolist())
+
+    gains = PDGains(p=as_gain(p), k_master=as_gain(km), k_slave=as_gain(ks),
+                    omega_master=as_gain(omega_m), omega_slave=as_gain(omega_s),
+                    alpha_master=ctl["alpha_master"], alpha_slave=ctl["alpha_slave"])
+
+    hu = sc["human"]
+    human = None
+    axis = None
+    if hu["enabled"]:
+        axis, mass = mobility_axis(master, q0m)
+        if hu["axis"] != "auto":
+            axis = np.asarray(hu["axis"], float)
+            axis = axis / np.linalg.norm(axis)
+        amplitude = hu["amplitude"] if hu["amplitude"] != "auto" else hu["acceleration"] * mass
+        offset = hu["offset"] if hu["offset"] != "auto" else amplitude / 4
+        human = HumanForce(tuple(axis), amplitude, offset, hu["frequency_hz"], rob["frame"])
+    wa = sc["wall"]
+    wall = None
+    if wa["enabled"]:
+        if wa["normal"] == "human":
+            if axis is None:
+                raise IiobsError(f"{src}: [wall] normal = 'human' needs the human force enabled")
+            normal = np.asarray(axis)
+        else:
+            normal = np.asarray(wa["normal"], float) / np.linalg.norm(wa["normal"])
+        if wa["point"] == "auto":
+            point = slave.frame_position(q0s) + wa["offset"] * normal
+        else:
+            point = np.asarray(wa["point"], float)
+        wall = Wall(tuple(point), tuple(normal), wa["stiffness"], wa["damping"], rob["frame"])
+    return Setup(sc, master, slave, bounds_of(master), bounds_of(slave), gains, dm, ds,
+                 human, wall, q0m, q0s, v0m, v0s)
+
+
+def _estimator(kind: str, robot: Robot, bounds: Bounds, setup: Setup, side: str):
+    ob, ctl = setup.scenario["observer"], setup.scenario["control"]
+    if kind == "state":
+        return TrueVelocity(robot.nv), {}
+    if kind == "finite_difference":
+        return FiniteDifference(robot.nv, ob["fd_cutoff_hz"]), {}
+    if kind != "observer":
+        raise IiobsError(f"unknown feedback '{kind}' (choose from {', '.join(FEEDBACKS)})")
+    k = np.max(np.atleast_1d(setup.gains.k_master if side == "master" else setup.gains.k_slave))
+    kx_max = ob["kx_max"]
+    if kx_max == "none":
+        kx_max = None
+    elif kx_max == "rate":
+        # Beyond the paper, off by default: cap kx at 1 / (control period): above it the update
+        # is already the model-corrected finite difference, and the cap keeps r's growth from
+        # feeding ever larger gains.
+        kx_max = ctl["rate_hz"]
+    obs = AugmentedIIObserver(robot, bounds, cr=ob["cr"], kr=ob["kr"], eps=ob["eps"],
+                              alpha=ctl[f"alpha_{side}"], k=float(k), kx_max=kx_max)
+    xh0 = _vector(ob[f"xh0_{side}"], np.zeros(robot.nv), f"observer xh0_{side}", robot.nv)
+    return obs, {"xh0": xh0, "r0": ob["r0"]}
+
+
+def simulate(setup: Setup, feedback: str, duration: float | None = None,
+             progress: bool = False) -> TeleopResult:
+    """One run of the scenario with ``feedback`` velocity (state, observer, finite_difference)."""
+    sc = setup.scenario
+    est_m, init_m = _estimator(feedback, setup.master, setup.bounds_master, setup, "master")
+    est_s, init_s = _estimator(feedback, setup.slave, setup.bounds_slave, setup, "slave")
+    tele = Teleoperator(setup.master, setup.slave, est_m, est_s, setup.gains, setup.delay_master,
+                        setup.delay_slave, setup.human, setup.wall,
+                        measure_interaction=sc["observer"]["measure_interaction"])
+    if not tele.gain_check.satisfied:
+        warnings.warn(f"{sc.name}: gains violate Eq. 14 ({tele.gain_check.describe()}); "
+                      "stability is not guaranteed", stacklevel=2)
+    ctl = sc["control"]
+    dt = 1.0 / ctl["rate_hz"]
+    plant_dt = None if ctl["plant_dt"] == "auto" else ctl["plant_dt"]
+    result = tele.simulate(
+        duration if duration is not None else sc[""]["duration"], control_dt=dt,
+        plant_dt=plant_dt, q0_master=setup.q0_master, q0_slave=setup.q0_slave,
+        v0_master=setup.v0_master, v0_slave=setup.v0_slave, init_master=init_m,
+        init_slave=init_s, log_every=ctl["log_every"], progress=progress,
+        label=f"{sc.name} [{feedback}]",
+    )
+    result.info.update(
+        scenario=sc.name, feedback=feedback,
+        bounds_master=setup.bounds_master.as_dict(), bounds_slave=setup.bounds_slave.as_dict(),
+    )
+    result.metrics = run_metrics(result)
+    return result

@@ -1,0 +1,342 @@
+"""The teleoperation coupler: master and slave robots, P+d control (Eq. 4) over delay channels,
+a human on the master and a wall on the slave, simulated as a sampled-data loop.
+
+The true plants (Eq. 1) are integrated with fixed-step RK4 at ``plant_dt``; the estimators,
+channels and controllers run every ``control_dt`` with the torque held in between (zero-order
+hold). Interaction forces are evaluated at the plant rate; what the observers see of them
+(``measure_interaction``) is their value at the control instant, as a force sensor gives it.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from .controller import GainCheck, PDGains, check_gains, pd_torque
+from .delay import DelayChannel, DelayProfile
+from .environment import HumanForce, Wall
+from .errors import IiobsError
+from .estimators import VelocityEstimator, check_vector
+from .robot import Robot
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+#: Velocities (rad/s) or positions (rad) beyond these mean the loop has blown up.
+BLOWUP_VELOCITY = 1e3
+BLOWUP_POSITION = 1e3
+
+
+class _Side:
+    """One robot's true plant, its interaction force and its controller state."""
+
+    def __init__(self, robot: Robot, estimator: VelocityEstimator, k: np.ndarray,
+                 frame: str | None) -> None:
+        self.robot = robot
+        self.model, self.data = robot.model, robot.data
+        self.frame_id = robot.frame_index if frame is None else robot.frame_id(frame)
+        self.estimator = estimator
+        self.k = k
+        self.nv = robot.nv
+        self.tau = np.zeros(self.nv)
+        self.force = np.zeros(3)
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        """3 x nv linear Jacobian of the interaction frame; also updates its placement."""
+        return pin.computeFrameJacobian(self.model, self.data, self.robot.configuration(q),
+                                        self.frame_id, _LWA)[:3]
+
+    def position(self) -> np.ndarray:
+        """World position of the interaction frame, as last placed by :meth:`jacobian`."""
+        return self.data.oMf[self.frame_id].translation
+
+    def place(self, q: np.ndarray) -> np.ndarray:
+        pin.forwardKinematics(self.model, self.data, self.robot.configuration(q))
+        return pin.updateFramePlacement(self.model, self.data, self.frame_id).translation
+
+
+@dataclass
+class TeleopResult:
+    """Time series of a run (arrays with first axis time), its metrics, and how it was run."""
+
+    t: np.ndarray
+    series: dict[str, np.ndarray]
+    info: dict
+    metrics: dict = field(default_factory=dict)
+    diverged: str | None = None
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.series[name]
+
+    def save(self, directory: str | Path, stem: str) -> tuple[Path, Path]:
+        """Write ``stem.npz`` (all arrays) and ``stem.csv`` (one column per scalar) to directory."""
+        directory = Path(directory)
+        directory.mkdir(parents=True, exist_ok=True)
+        npz = directory / f"{stem}.npz"
+        np.savez_compressed(npz, t=self.t, **self.series)
+        columns, data = ["t"], [self.t[:, None]]
+        for name, arr in self.series.items():
+            arr2 = arr.reshape(arr.shape[0], -1)
+            columns += [name] if arr2.shape[1] == 1 else [f"{name}_{i}" for i in range(arr2.shape[1])]
+            data.append(arr2)
+        table = np.hstack(data)
+        path = directory / f"{stem}.csv"
+        with path.open("w", newline="") as fh:
+            writer = csv.writer(fh)
+            writer.writerow(columns)
+            writer.writerows(np.round(table, 10).tolist())
+        return npz, path
+
+
+class Teleoperator:
+    """Master and slave robots coupled by P+d control (Eq. 4) over delayed channels.
+
+    ``estimator_master`` / ``estimator_slave``: any :class:`VelocityEstimator` (the observer,
+    finite differences, or state feedback). ``delay_master`` delays the master's positions on
+    their way to the slave (d_m), ``delay_slave`` the slave's to the master (d_s).
+    ``measure_interaction``: the observers' u includes the human and wall torques (the paper
+    assumes them measured); False leaves them out, to see what that costs.
+    """
+
+    def __init__(
+        self,
+        master: Robot,
+        slave: Robot,
+        estimator_master: VelocityEstimator,
+        estimator_slave: VelocityEstimator,
+        gains: PDGains = PDGains(),
+        delay_master: DelayProfile | None = None,
+        delay_slave: DelayProfile | None = None,
+        human: HumanForce | None = None,
+        wall: Wall | None = None,
+        measure_interaction: bool = True,
+        gravity_compensation: bool = True,
+    ) -> None:
+        from .delay import ConstantDelay
+
+        if master.nv != slave.nv:
+            raise IiobsError(
+                f"master {master.name} has nv = {master.nv} but slave {slave.name} has nv = "
+                f"{slave.nv}: joint-space P+d coupling needs the same number of joints"
+            )
+        for role, est, robot in (("master", estimator_master, master),
+                                 ("slave", estimator_slave, slave)):
+            if not isinstance(est, VelocityEstimator) or est.nv != robot.nv:
+                raise IiobsError(f"{role} estimator must be a VelocityEstimator with nv = {robot.nv}")
+        self.nv = master.nv
+        self.gains = gains
+        self.p, k_m, k_s = gains.vectors(self.nv)
+        self.delay_master = delay_master or ConstantDelay(0.0)
+        self.delay_slave = delay_slave or ConstantDelay(0.0)
+        self.human, self.wall = human, wall
+        self.measure_interaction = measure_interaction
+        self.gravity_compensation = gravity_compensation
+        self.master = _Side(master, estimator_master, k_m, human.frame if human else None)
+        self.slave = _Side(slave, estimator_slave, k_s, wall.frame if wall else None)
+        self.gain_check: GainCheck = check_gains(
+            gains, self.delay_master.dbar, self.delay_slave.dbar, self.nv
+        )
+
+    # ---- plant -------------------------------------------------------------------------
+    def _interaction(self, side: _Side, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Joint torque of the human (master) or the wall (slave) at (t, q, v); sets side.force."""
+        if side is self.master:
+            if self.human is None:
+                side.force[:] = 0.0
+                return np.zeros(self.nv)
+            J = side.jacobian(q)
+            side.force[:] = self.human.magnitude(t) * np.asarray(self.human.axis)
+            return J.T @ side.force
+        if self.wall is None:
+            side.force[:] = 0.0
+            return np.zeros(self.nv)
+        J = side.jacobian(q)
+        side.force[:] = self.wall.force(side.position(), J @ v)
+        return J.T @ side.force
+
+    def _accel(self, side: _Side, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        tau = side.tau + self._interaction(side, t, q, v)
+        return pin.aba(side.model, side.data, side.robot.configuration(q), v, tau)
+
+    def _rk4(self, side: _Side, t: float, q: np.ndarray, v: np.ndarray, h: float, steps: int):
+        for i in range(steps):
+            s = t + i * h
+            a1 = self._accel(side, s, q, v)
+            q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
+            a2 = self._accel(side, s + 0.5 * h, q2, v2)
+            q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
+            a3 = self._accel(side, s + 0.5 * h, q3, v3)
+            q4, v4 = q + h * v3, v + h * a3
+            a4 = self._accel(side, s + h, q4, v4)
+            q = q + (h / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4)
+            v = v + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        return q, v
+
+    # ---- simulation --------------------------------------------------------------------
+    def simulate(
+        self,
+        duration: float,
+        control_dt: float = 1e-3,
+        plant_dt: float | None = None,
+        q0_master=None,
+        q0_slave=None,
+        v0_master=None,
+        v0_slave=None,
+        init_master: dict | None = None,
+        init_slave: dict | None = None,
+        log_every: int = 1,
+        progress: bool = False,
+        label: str = "",
+    ) -> TeleopResult:
+        """Run for ``duration`` s. ``plant_dt`` defaults to control_dt / 4 (at most 0.25 ms),
+        fine for the paper's 1 kN/m wall. ``init_*`` are passed to the estimators' reset
+        (e.g. ``{"xh0": [...], "r0": 2.0}``). Logs every ``log_every``-th control step.
+        Divergence (non-finite or blown-up state) stops the run and keeps what was computed.
+        """
+        if not (math.isfinite(duration) and duration > 0):
+            raise IiobsError(f"duration must be a positive number of seconds, got {duration!r}")
+        if not (math.isfinite(control_dt) and 0 < control_dt <= duration):
+            raise IiobsError(f"control_dt must be in (0, duration], got {control_dt!r}")
+        if plant_dt is None:
+            plant_dt = min(control_dt / 4, 2.5e-4)
+        if not (math.isfinite(plant_dt) and 0 < plant_dt <= control_dt):
+            raise IiobsError(f"plant_dt must be in (0, control_dt], got {plant_dt!r}")
+        if not (isinstance(log_every, int) and log_every >= 1):
+            raise IiobsError(f"log_every must be a positive integer, got {log_every!r}")
+        substeps = max(1, int(round(control_dt / plant_dt)))
+        h = control_dt / substeps
+        n, m, s = self.nv, self.master, self.slave
+        qm = check_vector("q0_master", m.robot.q_reference if q0_master is None else q0_master, n).copy()
+        qs = check_vector("q0_slave", s.robot.q_reference if q0_slave is None else q0_slave, n).copy()
+        vm = check_vector("v0_master", np.zeros(n) if v0_master is None else v0_master, n).copy()
+        vs = check_vector("v0_slave", np.zeros(n) if v0_slave is None else v0_slave, n).copy()
+        m.estimator.reset(qm, **(init_master or {}))
+        s.estimator.reset(qs, **(init_slave or {}))
+        ch_m = DelayChannel(self.delay_master, qm)  # master -> slave, d_m
+        ch_s = DelayChannel(self.delay_slave, qs)  # slave -> master, d_s
+        steps = int(round(duration / control_dt))
+        n_log = steps // log_every + 1
+        log = _Log(n_log, n)
+        u_m, u_s = np.zeros(n), np.zeros(n)
+        diverged = None
+        wall_start = time.perf_counter()
+        last_report = -1
+        tty = progress and sys.stderr.isatty()
+        for k in range(steps + 1):
+            t = k * control_dt
+            if k > 0:
+                try:
+                    m.estimator.step(qm, u_m, control_dt, x_true=vm)
+                    s.estimator.step(qs, u_s, control_dt, x_true=vs)
+                except IiobsError as exc:
+                    diverged = f"t = {t:.4f} s: {exc}"
+                    break
+            ch_m.send(t, qm)
+            ch_s.send(t, qs)
+            q_sd = ch_s.receive(t)
+            q_md = ch_m.receive(t)
+            gm = m.robot.gravity(qm) if self.gravity_compensation else 0.0
+            gs = s.robot.gravity(qs) if self.gravity_compensation else 0.0
+            pd_torque(m.tau, qm, m.estimator.xh, q_sd, self.p, m.k, gm)
+            pd_torque(s.tau, qs, s.estimator.xh, q_md, self.p, s.k, gs)
+            tau_h = self._interaction(m, t, qm, vm)
+            tau_e = self._interaction(s, t, qs, vs)
+            contact = self.wall is not None and self.wall.penetration(s.position()) > 0.0
+            np.add(m.tau, tau_h if self.measure_interaction else 0.0, out=u_m)
+            np.add(s.tau, tau_e if self.measure_interaction else 0.0, out=u_s)
+            if k % log_every == 0:
+                log.record(self, t, qm, qs, vm, vs, contact, ch_m.last_delay, ch_s.last_delay)
+            if k == steps:
+                break
+            qm, vm = self._rk4(m, t, qm, vm, h, substeps)
+            qs, vs = self._rk4(s, t, qs, vs, h, substeps)
+            diverged = _blown_up(t + control_dt, qm, vm, qs, vs)
+            if diverged:
+                break
+            if tty and (pct := int(100 * k / steps)) != last_report:
+                last_report = pct
+                print(f"\r{label} {pct:3d}% (t = {t:.1f} s)", end="", file=sys.stderr, flush=True)
+        if tty:
+            print(f"\r{label} done in {time.perf_counter() - wall_start:.1f} s".ljust(50),
+                  file=sys.stderr)
+        wall = time.perf_counter() - wall_start
+        t_arr, series = log.finish()
+        info = {
+            "master": m.robot.name, "slave": s.robot.name, "nv": n,
+            "estimator_master": m.estimator.name, "estimator_slave": s.estimator.name,
+            "duration": duration, "simulated": float(t_arr[-1]) if t_arr.size else 0.0,
+            "control_dt": control_dt, "plant_dt": h, "wall_clock_s": wall,
+            "realtime_factor": (float(t_arr[-1]) / wall) if wall > 0 and t_arr.size else None,
+            "gains": {"p": self.p.tolist(), "k_master": m.k.tolist(), "k_slave": s.k.tolist()},
+            "gain_condition": self.gain_check.as_dict(),
+            "dbar_master": self.delay_master.dbar, "dbar_slave": self.delay_slave.dbar,
+            "measure_interaction": self.measure_interaction,
+        }
+        return TeleopResult(t_arr, series, info, diverged=diverged)
+
+
+def _blown_up(t: float, qm, vm, qs, vs) -> str | None:
+    for name, arr, limit, unit in (("master position", qm, BLOWUP_POSITION, "rad"),
+                                   ("master velocity", vm, BLOWUP_VELOCITY, "rad/s"),
+                                   ("slave position", qs, BLOWUP_POSITION, "rad"),
+                                   ("slave velocity", vs, BLOWUP_VELOCITY, "rad/s")):
+        if not np.all(np.isfinite(arr)):
+            return f"t = {t:.4f} s: {name} is not finite"
+        peak = float(np.abs(arr).max())
+        if peak > limit:
+            return f"t = {t:.4f} s: {name} reached {peak:.3g} {unit} (blow-up)"
+    return None
+
+
+class _Log:
+    """Preallocated time series, filled in place (no per-step allocation of containers)."""
+
+    VECTORS = ("q_master", "q_slave", "qd_master", "qd_slave", "xh_master", "xh_slave",
+               "tau_master", "tau_slave")
+    SCALARS = ("contact", "delay_master", "delay_slave", "r_master", "r_slave",
+               "sigma_hat_master", "sigma_hat_slave", "kx_master", "kx_slave", "Vo", "V1")
+
+    def __init__(self, size: int, nv: int) -> None:
+        self.i = 0
+        self.t = np.zeros(size)
+        self.data = {name: np.zeros((size, nv)) for name in self.VECTORS}
+        self.data.update({name: np.zeros(size) for name in self.SCALARS})
+        self.data["force_human"] = np.zeros((size, 3))
+        self.data["force_wall"] = np.zeros((size, 3))
+        self.data["ee_slave"] = np.zeros((size, 3))
+        self.data["ee_master"] = np.zeros((size, 3))
+
+    def record(self, tele: Teleoperator, t, qm, qs, vm, vs, contact, dm, ds) -> None:
+        i, d = self.i, self.data
+        m, s = tele.master, tele.slave
+        self.t[i] = t
+        d["q_master"][i], d["q_slave"][i] = qm, qs
+        d["qd_master"][i], d["qd_slave"][i] = vm, vs
+        d["xh_master"][i], d["xh_slave"][i] = m.estimator.xh, s.estimator.xh
+        d["tau_master"][i], d["tau_slave"][i] = m.tau, s.tau
+        d["force_human"][i], d["force_wall"][i] = m.force, s.force
+        d["ee_master"][i] = m.position() if tele.human is not None else m.place(qm)
+        d["ee_slave"][i] = s.position() if tele.wall is not None else s.place(qs)
+        d["contact"][i] = float(contact)
+        d["delay_master"][i], d["delay_slave"][i] = dm, ds
+        vo = 0.0
+        for side, q, v, tag in ((m, qm, vm, "master"), (s, qs, vs, "slave")):
+            est = side.estimator
+            d[f"r_{tag}"][i] = getattr(est, "r", math.nan)
+            d[f"sigma_hat_{tag}"][i] = getattr(est, "sigma_hat", math.nan)
+            d[f"kx_{tag}"][i] = getattr(est, "kx", math.nan)
+            vo += est.lyapunov(v) if hasattr(est, "lyapunov") else math.nan
+        d["Vo"][i] = vo
+        dq = qm - qs
+        d["V1"][i] = (m.robot.kinetic_energy(qm, vm) + s.robot.kinetic_energy(qs, vs)
+                      + 0.5 * float(dq @ (tele.p * dq)))
+        self.i += 1
+
+    def finish(self) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        return self.t[: self.i], {k: v[: self.i] for k, v in self.data.items()}
