@@ -218,13 +218,25 @@ def estimate_bounds(
         Z = qmc.scale(unit, lo[free], hi[free])
     Q = np.array([full(z) for z in Z])
     eigs = np.array([ev.mass_eigs(q) for q in Q])
-    T = np.array([ev.tensor(q) for q in Q])
+    # Coriolis tensors (n^3 numbers each) in chunks, so memory stays bounded for long chains.
     # Cheap lower bounds everywhere; the full multi-start search only where the certified
     # upper bound says the maximum could be.
-    cvals, cx, cupper = tensor_norm(T, random_starts=0, svd_starts=0, max_iter=20)
-    candidates = np.argsort(-cupper)[:64]
-    candidates = candidates[cupper[candidates] >= cvals.max()]
-    cvals[candidates], cx[candidates], _ = tensor_norm(T[candidates])
+    chunk = max(1, 2**21 // robot.nv**3)
+    cvals, cupper = np.zeros(len(Q)), np.zeros(len(Q))
+    cx = np.zeros((len(Q), robot.nv))
+    best_tensors: list[tuple[float, int, np.ndarray]] = []
+    for first in range(0, len(Q), chunk):
+        T = np.array([ev.tensor(q) for q in Q[first : first + chunk]])
+        sl = slice(first, first + len(T))
+        cvals[sl], cx[sl], cupper[sl] = tensor_norm(T, random_starts=0, svd_starts=0,
+                                                    max_iter=20)
+        for j in np.argsort(-cupper[sl])[:64]:
+            best_tensors.append((cupper[first + j], first + j, T[j]))
+        best_tensors = sorted(best_tensors, key=lambda e: -e[0])[:64]
+    candidates = [e for e in best_tensors if e[0] >= cvals.max()]
+    if candidates:
+        idx = np.array([e[1] for e in candidates])
+        cvals[idx], cx[idx], _ = tensor_norm(np.array([e[2] for e in candidates]))
     ev.count += len(Q)
     bounds_free = list(zip(lo[free], hi[free]))
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 from typing import Sequence
 
 import numpy as np
@@ -46,7 +47,6 @@ class _Parser(argparse.ArgumentParser):
 
 def _cmd_run(args: argparse.Namespace) -> int:
     import warnings
-    from pathlib import Path
 
     from .metrics import compare_q1
     from .plots import run_figures
@@ -95,6 +95,27 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0 if all(res.diverged is None for res in runs.values()) else 1
 
 
+def _cmd_compare(args: argparse.Namespace) -> int:
+    import warnings
+
+    from .compare import compare, parse_pairs
+
+    if args.duration is not None and not args.duration > 0:
+        raise IiobsError(f"--duration must be a positive number of seconds, got {args.duration}")
+    if args.rate is not None and not args.rate > 0:
+        raise IiobsError(f"--rate must be a positive number of Hz, got {args.rate}")
+    entries = parse_pairs(args.sources, args.slave_of)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        rows = compare(entries, args.out, duration=args.duration, rate_hz=args.rate,
+                       kx_cap=args.kx_cap)
+    for w in caught:
+        print(f"iiobs: warning: {w.message}", file=sys.stderr)
+    print((Path(args.out) / "comparison.md").read_text(), end="")
+    print(f"wrote {args.out}/comparison.csv, comparison.md and figures")
+    return 0 if all(r["stable"] for r in rows if r["estimator"] != "finite_difference") else 1
+
+
 def _json_default(obj):
     if isinstance(obj, np.ndarray):
         return obj.tolist()
@@ -126,10 +147,30 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, help="simulated seconds (default: the scenario's)")
     p.add_argument("--out", default="out", help="output folder (default: out/)")
     p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser("compare", help="observer vs state feedback vs finite differences on arms")
+    p.add_argument("sources", nargs="*", help="robots, each as master and slave")
+    p.add_argument("--slave-of", action="append", default=[], metavar="MASTER=SLAVE",
+                   help="a master/slave pair of different models (same nv)")
+    p.add_argument("--duration", type=float, help="simulated seconds (default: the scenario's)")
+    p.add_argument("--rate", type=float, help="control rate in Hz (default: the scenario's)")
+    p.add_argument("--kx-cap", action="store_true",
+                   help="beyond the paper: cap the observer's kx at the control rate")
+    p.add_argument("--out", default="out/compare", help="output folder")
+    p.set_defaults(func=_cmd_compare)
+
+    # parsed by iiobs.bench itself (see main); listed here for --help
+    sub.add_parser("bench", help="per-step cost benchmarks; writes benchmarks/RESULTS.md",
+                   add_help=False)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["bench"]:
+        from .bench import main as bench_main
+
+        return bench_main(argv[1:])
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

@@ -42,13 +42,19 @@ class HumanForce:
     frame: str | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "axis", tuple(_direction("human axis", self.axis)))
+        axis = _direction("human axis", self.axis)
+        object.__setattr__(self, "axis", tuple(axis.tolist()))
+        object.__setattr__(self, "_axis", axis)  # the array, for the plant's inner loop
         for name in ("amplitude", "offset", "frequency_hz"):
             if not math.isfinite(getattr(self, name)):
                 raise IiobsError(f"human {name} must be finite, got {getattr(self, name)!r}")
 
     def magnitude(self, t: float) -> float:
         return self.offset + self.amplitude * math.sin(2 * math.pi * self.frequency_hz * t)
+
+    def force(self, t: float) -> np.ndarray:
+        """F_h(t) (N, world)."""
+        return self.magnitude(t) * self._axis
 
 
 @dataclass(frozen=True)
@@ -67,19 +73,23 @@ class Wall:
         p = np.asarray(self.point, float)
         if p.shape != (3,) or not np.all(np.isfinite(p)):
             raise IiobsError(f"wall point must be a finite 3-vector, got {self.point!r}")
-        object.__setattr__(self, "point", tuple(p))
-        object.__setattr__(self, "normal", tuple(_direction("wall normal", self.normal)))
+        normal = _direction("wall normal", self.normal)
+        object.__setattr__(self, "point", tuple(p.tolist()))
+        object.__setattr__(self, "normal", tuple(normal.tolist()))
+        # arrays, for the plant's inner loop
+        object.__setattr__(self, "_point", p)
+        object.__setattr__(self, "_normal", normal)
         _nonneg("wall stiffness", self.stiffness)
         _nonneg("wall damping", self.damping)
 
     def penetration(self, position: np.ndarray) -> float:
         """Depth (m) of ``position`` inside the wall; <= 0 outside."""
-        return float(np.dot(np.subtract(position, self.point), self.normal))
+        return float((position - self._point) @ self._normal)
 
     def force(self, position: np.ndarray, velocity: np.ndarray) -> np.ndarray:
         """The wall's force on the frame (N, world): zero outside, never pulling inward."""
         depth = self.penetration(position)
         if depth <= 0.0:
             return np.zeros(3)
-        push = self.stiffness * depth + self.damping * float(np.dot(velocity, self.normal))
-        return -max(push, 0.0) * np.asarray(self.normal)
+        push = self.stiffness * depth + self.damping * float(velocity @ self._normal)
+        return -max(push, 0.0) * self._normal

@@ -20,6 +20,13 @@ def _rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(x**2))) if x.size else math.nan
 
 
+def estimation_error(result: TeleopResult) -> np.ndarray:
+    """Per sample, the larger of the two sides' |x - xh| (Euclidean, rad/s)."""
+    s = result.series
+    return np.maximum(np.linalg.norm(s["qd_master"] - s["xh_master"], axis=1),
+                      np.linalg.norm(s["qd_slave"] - s["xh_slave"], axis=1))
+
+
 def run_metrics(result: TeleopResult, settle: float = 0.5) -> dict:
     """Synchronisation, estimation, contact and stability metrics of one run.
 
@@ -29,8 +36,7 @@ def run_metrics(result: TeleopResult, settle: float = 0.5) -> dict:
     t, s = result.t, result.series
     sync = np.linalg.norm(s["q_master"] - s["q_slave"], axis=1)
     contact = np.flatnonzero(s["contact"] > 0)
-    est = np.maximum(np.linalg.norm(s["qd_master"] - s["xh_master"], axis=1),
-                     np.linalg.norm(s["qd_slave"] - s["xh_slave"], axis=1))
+    est = estimation_error(result)
     after = t > settle
     observed = "observer" in (result.info["estimator_master"], result.info["estimator_slave"])
     torque = np.maximum(np.abs(s["tau_master"]).max(axis=1), np.abs(s["tau_slave"]).max(axis=1))
@@ -43,6 +49,7 @@ def run_metrics(result: TeleopResult, settle: float = 0.5) -> dict:
         return out
 
     kx = np.concatenate([s["kx_master"], s["kx_slave"]])
+    ks = np.concatenate([s["ks_master"], s["ks_slave"]])
     metrics = {
         "stable": result.diverged is None,
         "diverged": result.diverged,
@@ -72,6 +79,8 @@ def run_metrics(result: TeleopResult, settle: float = 0.5) -> dict:
                 np.nanmin([s["sigma_hat_master"].min(), s["sigma_hat_slave"].min()])),
             kx_min=_finite_or_none(np.nanmin(kx)),
             kx_max=_finite_or_none(np.nanmax(kx)),
+            ks_min=_finite_or_none(np.nanmin(ks)),
+            ks_max=_finite_or_none(np.nanmax(ks)),
         )
     elif result.info["estimator_master"] != "state":
         metrics.update(est_error_max_after_0p5s=float(est[after].max()) if after.any() else None,

@@ -358,10 +358,11 @@ class AugmentedIIObserver:
         """x - xh (rad/s)."""
         return check_vector("x_true", x_true, self.nv) - self._xh
 
-    def lyapunov(self, x_true) -> float:
+    def lyapunov(self, x_true, mass_matrix: np.ndarray | None = None) -> float:
         """This robot's term of the paper's Vo: 1/4 (2 eta^T M eta + 2 (r - cr)^2 + st^2),
-        eta = (x - xh)/r, st = ||xh||^2 - sh (proof of Eq. 13)."""
+        eta = (x - xh)/r, st = ||xh||^2 - sh (proof of Eq. 13). ``mass_matrix``: M at the
+        last measured y, if the caller has it."""
         eta = self.estimation_error(x_true) / self.r
         st = float(self._xh @ self._xh) - self.sigma_hat
-        M = self.robot.mass_matrix(self._y)
+        M = self.robot.mass_matrix(self._y) if mass_matrix is None else mass_matrix
         return 0.25 * (2.0 * float(eta @ M @ eta) + 2.0 * (self.r - self.cr) ** 2 + st * st)

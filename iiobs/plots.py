@@ -10,7 +10,15 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from .metrics import estimation_error  # noqa: E402
 from .teleop import TeleopResult  # noqa: E402
+
+
+def _save(fig, path: Path, dpi: int = 120) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
 
 
 def moving_joint(result: TeleopResult) -> int:
@@ -45,10 +53,7 @@ def positions(runs: dict[str, TeleopResult], path: Path, joint: int, title: str)
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="best")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def velocity_estimate(res: TeleopResult, side: str, path: Path, joint: int, title: str) -> Path:
@@ -68,10 +73,7 @@ def velocity_estimate(res: TeleopResult, side: str, path: Path, joint: int, titl
     a2.set_xlabel("time (s)")
     a2.grid(alpha=0.3, which="both")
     a2.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def delays_and_forces(res: TeleopResult, path: Path, title: str) -> Path:
@@ -93,10 +95,7 @@ def delays_and_forces(res: TeleopResult, path: Path, title: str) -> Path:
     a2.set_xlabel("time (s)")
     a2.legend(fontsize=8)
     a2.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def run_figures(runs: dict[str, TeleopResult], out: Path, title: str) -> list[Path]:
@@ -113,4 +112,55 @@ def run_figures(runs: dict[str, TeleopResult], out: Path, title: str) -> list[Pa
         paths.append(velocity_estimate(est, "slave", out / "fig3_slave_velocity.png", joint,
                                        f"{title}: slave, {label} feedback"))
     paths.append(delays_and_forces(first, out / "fig4_delays_forces.png", title))
+    return paths
+
+
+def estimation_errors(runs: dict[str, TeleopResult], path: Path, title: str) -> Path:
+    """|x - xh| (both sides, Euclidean) on a log scale, for each estimator that estimates."""
+    fig, ax = plt.subplots(figsize=(8, 4))
+    for name, res in runs.items():
+        if name == "state":
+            continue
+        ax.semilogy(res.t, np.maximum(estimation_error(res), 1e-12), lw=1.0, label=name)
+    _shade_contact(ax, next(iter(runs.values())))
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("|velocity error| (rad/s)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    return _save(fig, path, dpi=110)
+
+
+def compare_figures(per_arm: dict[str, dict[str, TeleopResult]], rows: list[dict],
+                    out: Path) -> list[Path]:
+    """Per arm: positions of the moving joint for the three runs, and estimation errors; and
+    an overview across arms (synchronisation and estimation RMS per estimator)."""
+    paths = []
+    for label, runs in per_arm.items():
+        stem = label.replace("->", "_to_")
+        first = runs["state"]
+        joint = moving_joint(first)
+        paths.append(positions(runs, out / f"{stem}_positions.png", joint,
+                               f"{label}: joint {joint + 1}"))
+        paths.append(estimation_errors(runs, out / f"{stem}_estimation_error.png", label))
+    labels = list(per_arm)
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
+    width = 0.27
+    x = np.arange(len(labels))
+    for i, est in enumerate(("state", "observer", "finite_difference")):
+        sync = [next(r["sync_error_rms"] for r in rows if r["robot"] == lab and r["estimator"] == est)
+                for lab in labels]
+        a1.bar(x + (i - 1) * width, sync, width, label=est)
+        if est != "state":
+            e = [next(r["est_error_rms"] for r in rows if r["robot"] == lab and r["estimator"] == est)
+                 for lab in labels]
+            a2.bar(x + (i - 1.5) * width, e, width, label=est, color=f"C{i}")
+    for ax, ylabel in ((a1, "sync error RMS |q_m - q_s| (rad)"), (a2, "velocity error RMS (rad/s)")):
+        ax.set_xticks(x, labels, rotation=20, fontsize=8)
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3, axis="y")
+        ax.legend(fontsize=8)
+    a2.set_yscale("log")
+    fig.suptitle("observer vs state feedback vs finite differences, default scenarios")
+    paths.append(_save(fig, out / "overview.png", dpi=110))
     return paths

@@ -207,6 +207,10 @@ class Robot:
         upper[self._plain_v] = model.upperPositionLimit[self._plain_q]
         self.lower_limits, self.upper_limits = lower, upper
         self.q_reference = self.coordinates(q_reference_config)
+        # CRBA fills only the upper triangle in C++; some Python bindings complete it. Find out
+        # once, at a generic configuration, rather than symmetrizing on every call.
+        probe = pin.crba(model, self.data, pin.randomConfiguration(model, -np.ones(self.nq), np.ones(self.nq)))
+        self._crba_upper_only = not np.allclose(probe, probe.T, rtol=0, atol=1e-14)
         self.frame = frame if frame is not None else self._last_frame()
         self.frame_index = self.frame_id(self.frame)
 
@@ -271,8 +275,9 @@ class Robot:
     def mass_matrix(self, q) -> np.ndarray:
         """M(q) (nv x nv, symmetric, kg m^2), from CRBA."""
         m = pin.crba(self.model, self.data, self.configuration(self._vec("q", q)))
-        # CRBA fills the upper triangle in C++; symmetrize so callers never depend on it.
-        return np.triu(m) + np.triu(m, 1).T
+        if self._crba_upper_only:
+            return np.triu(m) + np.triu(m, 1).T
+        return m.copy()
 
     def coriolis_matrix(self, q, v) -> np.ndarray:
         """C(q, v) in the Christoffel form, so Mdot - 2C is skew (property P2)."""

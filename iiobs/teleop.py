@@ -139,6 +139,8 @@ class Teleoperator:
         self.gravity_compensation = gravity_compensation
         self.master = _Side(master, estimator_master, k_m, human.frame if human else None)
         self.slave = _Side(slave, estimator_slave, k_s, wall.frame if wall else None)
+        self._no_torque = np.zeros(self.nv)
+        self._no_torque.flags.writeable = False
         self.gain_check: GainCheck = check_gains(
             gains, self.delay_master.dbar, self.delay_slave.dbar, self.nv
         )
@@ -148,16 +150,14 @@ class Teleoperator:
         """Joint torque of the human (master) or the wall (slave) at (t, q, v); sets side.force."""
         if side is self.master:
             if self.human is None:
-                side.force[:] = 0.0
-                return np.zeros(self.nv)
+                return self._no_torque
             J = side.jacobian(q)
-            side.force[:] = self.human.magnitude(t) * np.asarray(self.human.axis)
+            side.force = self.human.force(t)
             return J.T @ side.force
         if self.wall is None:
-            side.force[:] = 0.0
-            return np.zeros(self.nv)
+            return self._no_torque
         J = side.jacobian(q)
-        side.force[:] = self.wall.force(side.position(), J @ v)
+        side.force = self.wall.force(side.position(), J @ v)
         return J.T @ side.force
 
     def _accel(self, side: _Side, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -194,8 +194,9 @@ class Teleoperator:
         progress: bool = False,
         label: str = "",
     ) -> TeleopResult:
-        """Run for ``duration`` s. ``plant_dt`` defaults to control_dt / 4 (at most 0.25 ms),
-        fine for the paper's 1 kN/m wall. ``init_*`` are passed to the estimators' reset
+        """Run for ``duration`` s. ``plant_dt`` defaults to control_dt / 2 (at most 0.5 ms):
+        on the paper's scenario and kinova's (1 kN/m, 100 N s/m wall) it is within 1e-5 rad of
+        a 0.125 ms step over 12 s, contact included. ``init_*`` are passed to the estimators' reset
         (e.g. ``{"xh0": [...], "r0": 2.0}``). Logs every ``log_every``-th control step.
         Divergence (non-finite or blown-up state) stops the run and keeps what was computed.
         """
@@ -204,7 +205,7 @@ class Teleoperator:
         if not (math.isfinite(control_dt) and 0 < control_dt <= duration):
             raise IiobsError(f"control_dt must be in (0, duration], got {control_dt!r}")
         if plant_dt is None:
-            plant_dt = min(control_dt / 4, 2.5e-4)
+            plant_dt = min(control_dt / 2, 5e-4)
         if not (math.isfinite(plant_dt) and 0 < plant_dt <= control_dt):
             raise IiobsError(f"plant_dt must be in (0, control_dt], got {plant_dt!r}")
         if not (isinstance(log_every, int) and log_every >= 1):
@@ -282,14 +283,15 @@ class Teleoperator:
 
 
 def _blown_up(t: float, qm, vm, qs, vs) -> str | None:
+    # one reduction per signal on the fast path; "not <=" is also true for NaN
     for name, arr, limit, unit in (("master position", qm, BLOWUP_POSITION, "rad"),
                                    ("master velocity", vm, BLOWUP_VELOCITY, "rad/s"),
                                    ("slave position", qs, BLOWUP_POSITION, "rad"),
                                    ("slave velocity", vs, BLOWUP_VELOCITY, "rad/s")):
-        if not np.all(np.isfinite(arr)):
-            return f"t = {t:.4f} s: {name} is not finite"
         peak = float(np.abs(arr).max())
-        if peak > limit:
+        if not peak <= limit:
+            if not np.all(np.isfinite(arr)):
+                return f"t = {t:.4f} s: {name} is not finite"
             return f"t = {t:.4f} s: {name} reached {peak:.3g} {unit} (blow-up)"
     return None
 
@@ -300,7 +302,8 @@ class _Log:
     VECTORS = ("q_master", "q_slave", "qd_master", "qd_slave", "xh_master", "xh_slave",
                "tau_master", "tau_slave")
     SCALARS = ("contact", "delay_master", "delay_slave", "r_master", "r_slave",
-               "sigma_hat_master", "sigma_hat_slave", "kx_master", "kx_slave", "Vo", "V1")
+               "sigma_hat_master", "sigma_hat_slave", "kx_master", "kx_slave", "ks_master", "ks_slave",
+               "Vo", "V1")
 
     def __init__(self, size: int, nv: int) -> None:
         self.i = 0
@@ -325,17 +328,19 @@ class _Log:
         d["ee_slave"][i] = s.position() if tele.wall is not None else s.place(qs)
         d["contact"][i] = float(contact)
         d["delay_master"][i], d["delay_slave"][i] = dm, ds
-        vo = 0.0
+        vo, kinetic = 0.0, 0.0
         for side, q, v, tag in ((m, qm, vm, "master"), (s, qs, vs, "slave")):
             est = side.estimator
+            M = side.robot.mass_matrix(q)
+            kinetic += 0.5 * float(v @ M @ v)
             d[f"r_{tag}"][i] = getattr(est, "r", math.nan)
             d[f"sigma_hat_{tag}"][i] = getattr(est, "sigma_hat", math.nan)
             d[f"kx_{tag}"][i] = getattr(est, "kx", math.nan)
-            vo += est.lyapunov(v) if hasattr(est, "lyapunov") else math.nan
+            d[f"ks_{tag}"][i] = getattr(est, "ks", math.nan)
+            vo += est.lyapunov(v, M) if hasattr(est, "lyapunov") else math.nan
         d["Vo"][i] = vo
         dq = qm - qs
-        d["V1"][i] = (m.robot.kinetic_energy(qm, vm) + s.robot.kinetic_energy(qs, vs)
-                      + 0.5 * float(dq @ (tele.p * dq)))
+        d["V1"][i] = kinetic + 0.5 * float(dq @ (tele.p * dq))
         self.i += 1
 
     def finish(self) -> tuple[np.ndarray, dict[str, np.ndarray]]:

@@ -174,3 +174,27 @@ def test_cli_run_bad_input_is_one_line(args, text, tmp_path, capsys):
     assert code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and text in err[0]
+
+
+def test_compare_two_arms_writes_the_table(tmp_path):
+    from iiobs.compare import COLUMNS, compare
+
+    rows = compare([("planar_2dof", None), ("ur5", None)], tmp_path, duration=1.5,
+                   progress=False)
+    header = (tmp_path / "comparison.csv").read_text().splitlines()[0].split(",")
+    assert header == list(COLUMNS)
+    md = (tmp_path / "comparison.md").read_text()
+    assert md.count("\n") == 2 + 6 and "| ur5 | 6 | observer |" in md
+    for name in ("planar_2dof_positions.png", "ur5_estimation_error.png", "overview.png"):
+        assert (tmp_path / name).stat().st_size > 0
+    by = {(r["robot"], r["estimator"]): r for r in rows}
+    for arm in ("planar_2dof", "ur5"):
+        assert by[arm, "state"]["stable"] and by[arm, "observer"]["stable"]
+        # noiseless at 1 kHz the model-based estimate beats the filtered finite difference
+        assert by[arm, "observer"]["est_error_rms"] < by[arm, "finite_difference"]["est_error_rms"]
+        assert by[arm, "observer"]["kx_min"] > 0
+
+
+def test_compare_bad_pair_is_one_line(capsys):
+    assert main(["compare", "ur5", "--slave-of", "ur3"]) == 2
+    assert "MASTER=SLAVE" in capsys.readouterr().err

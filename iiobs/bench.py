@@ -1,0 +1,353 @@
+"""Per-step cost against Pinocchio's own floor, scaling with n, real-time factor and memory.
+
+``iiobs bench`` (or ``python benchmarks/run.py``) measures everything in one process and one
+run, medians over repetitions, and writes ``benchmarks/RESULTS.md`` and ``cost_vs_n.png``.
+Ratios to the bare ``pinocchio.aba`` call of the same run are what to quote; absolute times
+belong to the machine printed with them.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+import textwrap
+import time
+import timeit
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from .bounds import Bounds, estimate_bounds
+from .estimators import FiniteDifference
+from .observer import AugmentedIIObserver
+from .robot import BUNDLED_ROBOTS_DIR, load_robot
+from .scenario import arm_scenario, paper_scenario, resolve, simulate
+
+PANDA_FINGERS = ["panda_finger_joint1", "panda_finger_joint2"]
+ARMS = [("planar_2dof", []), ("ur5", []), ("talos_arm", []), ("panda", PANDA_FINGERS),
+        ("baxter", [])]
+CHAINS = [2, 5, 10, 20, 35, 50]
+
+
+def _median_us(fn, number: int, repeat: int) -> float:
+    return float(np.median(timeit.repeat(fn, number=number, repeat=repeat)) / number * 1e6)
+
+
+def _quick_bounds(robot, q) -> Bounds:
+    """Constants for cost measurements only: M's eigenvalues at q and c = 1 (a step's cost
+    does not depend on them)."""
+    eig = np.linalg.eigvalsh(robot.mass_matrix(q))
+    return Bounds(lam1=float(eig[0]), lam2=float(eig[-1]), c=1.0)
+
+
+def step_costs(name: str, locked, number: int, repeat: int, teleop_seconds: float) -> dict:
+    robot = load_robot(name, locked_joints=locked)
+    rng = np.random.default_rng(0)
+    y = robot.q_reference + 0.05 * rng.standard_normal(robot.nv)
+    u = robot.gravity(y)
+    cfg = robot.configuration(y)
+    m, d, v = robot.model, robot.data, 0.05 * np.ones(robot.nv)
+    obs = AugmentedIIObserver(robot, _quick_bounds(robot, y))
+    obs.reset(y, xh0=v)
+    fd = FiniteDifference(robot.nv, 50.0)
+    fd.reset(y)
+    row = {
+        "robot": name, "nv": robot.nv,
+        "aba": _median_us(lambda: pin.aba(m, d, cfg, v, u), number, repeat),
+        "observer": _median_us(lambda: obs.step(y, u, 1e-3), number, repeat),
+        "fd": _median_us(lambda: fd.step(y, u, 1e-3), number, repeat),
+    }
+    row["teleop"], row["teleop_default_plant"] = teleop_step_us(name, locked, teleop_seconds)
+    return row
+
+
+def _arm_setup(name: str, locked):
+    sc = arm_scenario(name)
+    sc.values["robots"]["locked_joints"] = list(locked)
+    robot = load_robot(name, locked_joints=locked)
+    b = _quick_bounds(robot, robot.q_reference)
+    sc.values["observer"]["bounds"] = {"lam1": b.lam1, "lam2": b.lam2, "c": b.c}
+    # One scalar p (and Eq. 14's k = 0.2 p, with omega = p / 2) scaled to the lightest mode
+    # keeps even a 50-link chain's sampled loop stable at 1 kHz (per-joint inertia scaling does
+    # not: M_jj can exceed lam1 by 1e4 there); a step's cost does not depend on the gains.
+    sc.values["control"]["p"] = 100.0 * b.lam1
+    sc.values["control"]["omega_master"] = sc.values["control"]["omega_slave"] = 50.0 * b.lam1
+    # Held gravity compensation destabilises the lightest links of long chains at 1 kHz; the
+    # gravity term is computed all the same, so gravity off costs the same.
+    sc.values["robots"]["gravity"] = False
+    sc.values["control"]["log_every"] = 100
+    return sc
+
+
+def teleop_step_us(name: str, locked, seconds: float) -> tuple[float, float]:
+    """Wall time per 1 kHz control step (two observers, two P+d controllers, two delay
+    lookups, human and wall forces, both plants), plant at the control rate and at default."""
+    sc = _arm_setup(name, locked)
+    out = []
+    for plant_dt in (1e-3, "auto"):
+        sc.values["control"]["plant_dt"] = plant_dt
+        setup = resolve(sc)
+        runs = [simulate(setup, "observer", duration=seconds) for _ in range(3)]
+        for r in runs:
+            if r.diverged:
+                raise RuntimeError(f"{name}: benchmark scenario diverged at {r.diverged}")
+        out.append(float(np.median([r.info["wall_clock_s"] / r.info["simulated"]
+                                    for r in runs])) * 1e3)  # us per 1 ms control step
+    return out[0], out[1]
+
+
+def bounds_times(names) -> list[dict]:
+    rows = []
+    for name, locked in names:
+        robot = load_robot(name, locked_joints=locked)
+        start = time.perf_counter()
+        b = estimate_bounds(robot)
+        rows.append({"robot": name, "nv": robot.nv, "seconds": time.perf_counter() - start,
+                     "samples": b.search.samples, "evaluations": b.search.evaluations})
+    return rows
+
+
+def realtime_factors(seconds: float) -> list[dict]:
+    rows = []
+    for label, make, locked in (("paper (planar_2dof)", paper_scenario, []),
+                                ("panda (7 DOF)", lambda: arm_scenario("panda"), PANDA_FINGERS)):
+        for plant_dt in (1e-3, "auto"):
+            sc = make()
+            sc.values["control"]["plant_dt"] = plant_dt
+            setup = resolve(sc)
+            res = simulate(setup, "observer", duration=seconds)
+            rows.append({"scenario": label, "plant_dt": res.info["plant_dt"],
+                         "realtime_factor": res.info["realtime_factor"]})
+    return rows
+
+
+_MEMORY_SCRIPT = textwrap.dedent("""
+    import json, resource, sys, numpy as np
+    from iiobs.scenario import paper_scenario, resolve, simulate
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    sc = paper_scenario()
+    sc.values["control"]["plant_dt"] = 1e-3
+    sc.values["control"]["log_every"] = int(sys.argv[2])
+    res = simulate(resolve(sc), "observer", duration=float(sys.argv[1]))
+    after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    size = sum(a.nbytes for a in res.series.values()) + res.t.nbytes
+    print(json.dumps({"rss_increase_mb": (after - before) / 1024, "log_mb": size / 2**20,
+                      "samples": int(res.t.size), "stable": res.diverged is None}))
+""")
+
+
+def memory(seconds: float, log_every: int) -> dict:
+    """Peak RSS growth of a long observer run of the paper's scenario, in a fresh process."""
+    out = subprocess.run([sys.executable, "-c", _MEMORY_SCRIPT, str(seconds), str(log_every)],
+                         capture_output=True, text=True, check=True)
+    row = json.loads(out.stdout)
+    row.update(seconds=seconds, log_every=log_every)
+    return row
+
+
+_CPP = textwrap.dedent("""
+    #include <pinocchio/multibody.hpp>
+    #include <pinocchio/serialization.hpp>
+    #include <pinocchio/algorithm/aba.hpp>
+    #include <pinocchio/algorithm/joint-configuration.hpp>
+    #include <algorithm>
+    #include <chrono>
+    #include <iostream>
+    #include <vector>
+    int main(int argc, char** argv) {
+      for (int a = 1; a < argc; ++a) {
+        pinocchio::Model model;
+        model.loadFromBinary(argv[a]);
+        pinocchio::Data data(model);
+        Eigen::VectorXd q = pinocchio::neutral(model);
+        Eigen::VectorXd v = Eigen::VectorXd::Constant(model.nv, 0.05);
+        Eigen::VectorXd tau = Eigen::VectorXd::Constant(model.nv, 0.1);
+        const int n = 20000;
+        std::vector<double> med;
+        for (int r = 0; r < 7; ++r) {
+          auto t0 = std::chrono::steady_clock::now();
+          for (int i = 0; i < n; ++i) { pinocchio::aba(model, data, q, v, tau); v[0] += 1e-12; }
+          auto t1 = std::chrono::steady_clock::now();
+          med.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count() / n);
+        }
+        std::sort(med.begin(), med.end());
+        std::cout << med[3] << std::endl;
+      }
+    }
+""")
+
+
+def cpp_aba_floor(models: dict) -> tuple[dict[str, float], str]:
+    """One ABA in C++ per model (serialised from Python, so locked joints carry over), built
+    against the pin wheel's headers and library with Eigen from the system. Returns
+    ({robot: us}, note); empty when there is no compiler or no Eigen."""
+    # the pin wheel installs under <prefix>/lib/pythonX.Y/site-packages/pinocchio
+    prefix = Path(pin.__file__).resolve().parents[4]
+    eigen = Path("/usr/include/eigen3")
+    cxx = shutil.which("g++") or shutil.which("c++")
+    if not (cxx and eigen.is_dir() and (prefix / "include" / "pinocchio").is_dir()):
+        return {}, ("C++ floor not measured: needs g++, Eigen headers (apt-get install "
+                    "libeigen3-dev) and the pin wheel's headers")
+    tmp = Path(tempfile.mkdtemp())
+    (tmp / "aba.cpp").write_text(_CPP)
+    exe = tmp / "aba"
+    # Pinocchio's joint variant has more alternatives than Boost.MPL's preprocessed limit.
+    cmd = [cxx, "-O3", "-DNDEBUG", "-march=native", "-std=c++17",
+           "-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", "-DBOOST_MPL_LIMIT_LIST_SIZE=30",
+           "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30", str(tmp / "aba.cpp"), "-o", str(exe),
+           f"-I{prefix / 'include'}", f"-I{eigen}", f"-L{prefix / 'lib'}",
+           f"-Wl,-rpath,{prefix / 'lib'}", "-lpinocchio_default", "-lboost_serialization",
+           "-lboost_filesystem"]
+    build = subprocess.run(cmd, capture_output=True, text=True)
+    if build.returncode != 0:
+        last = (build.stderr.strip().splitlines() or ["?"])[-1][:200]
+        return {}, f"C++ floor not measured: build failed: {last}"
+    files = []
+    for name, model in models.items():
+        path = tmp / f"{name}.bin"
+        model.saveToBinary(str(path))
+        files.append(str(path))
+    run = subprocess.run([str(exe), *files], capture_output=True, text=True)
+    if run.returncode != 0:
+        return {}, f"C++ floor not measured: {run.stderr.strip()[:200]}"
+    times = dict(zip(models, map(float, run.stdout.split())))
+    return times, ("C++ column: g++ -O3 -march=native against the pin wheel's libpinocchio, "
+                   "the same models serialised from Python, median of 7 x 20000 calls")
+
+
+def _plot(rows: list[dict], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    chains = [r for r in rows if r["robot"].startswith("chain_")]
+    n = [r["nv"] for r in chains]
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
+    for key, label in (("aba", "pinocchio.aba (Python)"), ("observer", "observer step"),
+                       ("fd", "finite-difference step"), ("cpp_aba", "ABA in C++"),
+                       ("teleop", "teleop control step / 10")):
+        vals = [r.get(key) for r in chains]
+        if all(v is not None for v in vals):
+            scale = 0.1 if key == "teleop" else 1.0
+            a1.plot(n, np.array(vals) * scale, "o-", label=label)
+    a1.set_xlabel("n (links)")
+    a1.set_ylabel("time per call (us)")
+    a1.grid(alpha=0.3)
+    a1.legend(fontsize=8)
+    a2.plot(n, [r["observer"] / r["aba"] for r in chains], "o-", label="observer step / aba")
+    a2.axhline(2.0, color="k", ls=":", label="target 2x")
+    a2.set_xlabel("n (links)")
+    a2.set_ylabel("ratio")
+    a2.set_ylim(0, 3)
+    a2.grid(alpha=0.3)
+    a2.legend(fontsize=8)
+    fig.suptitle("per-step cost against n (generated chains)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def run(out: Path, quick: bool = False) -> str:
+    number, repeat = (2000, 5) if quick else (20000, 7)
+    teleop_s = 0.3 if quick else 1.0
+    names = ARMS + [(f"chain_{n}", []) for n in CHAINS]
+    print(f"per-step costs ({len(names)} robots)...", file=sys.stderr, flush=True)
+    rows = [step_costs(name, locked, number, repeat, teleop_s) for name, locked in names]
+    print("C++ floor (compiles against the pin wheel, about a minute)...", file=sys.stderr,
+          flush=True)
+    cpp, cpp_note = cpp_aba_floor({name: load_robot(name, locked_joints=locked).model
+                                   for name, locked in names})
+    for r in rows:
+        r["cpp_aba"] = cpp.get(r["robot"])
+    print("bounds estimation...", file=sys.stderr, flush=True)
+    btimes = bounds_times([("planar_2dof", []), ("ur5", []), ("panda", PANDA_FINGERS),
+                           ("talos_arm", [])] + [(f"chain_{n}", []) for n in (2, 5, 10, 20)])
+    print("real-time factors...", file=sys.stderr, flush=True)
+    rtf = realtime_factors(2.0 if quick else 10.0)
+    print("memory of a long run...", file=sys.stderr, flush=True)
+    mem = memory(60.0 if quick else 600.0, 10)
+    text = report(rows, btimes, rtf, mem, cpp_note)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "RESULTS.md").write_text(text)
+    _plot(rows, out / "cost_vs_n.png")
+    return text
+
+
+def _f(x, fmt="{:.2f}") -> str:
+    return "n/a" if x is None else fmt.format(x)
+
+
+def report(rows, btimes, rtf, mem, cpp_note) -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        model = next(line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
+                     if line.startswith("model name"))
+    except (OSError, StopIteration):
+        model = cpu
+    import numba
+    import scipy
+
+    lines = [
+        "# iiobs benchmarks",
+        "",
+        f"Machine: {model}, {os.cpu_count()} cores; {platform.system()} {platform.release()}.",
+        f"Python {platform.python_version()}, pinocchio {pin.__version__}, numpy {np.__version__}, "
+        f"scipy {scipy.__version__}, numba {numba.__version__}.",
+        f"Made by `iiobs bench` on {time.strftime('%Y-%m-%d')}; every figure is a median over "
+        "repetitions in this one run. Ratios are to the bare `pinocchio.aba` Python call on the "
+        "same model in the same run; absolute times are this machine's.",
+        "",
+        "## Per-step cost",
+        "",
+        "| robot | nv | aba C++ (us) | aba Python (us) | observer step (us) | observer / aba | "
+        "FD step (us) | FD / aba | teleop step, plant at 1 kHz (us) | teleop / aba | "
+        "teleop step, default plant (us) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['robot']} | {r['nv']} | {_f(r['cpp_aba'])} | {r['aba']:.2f} | "
+            f"{r['observer']:.2f} | {r['observer'] / r['aba']:.2f} | {r['fd']:.2f} | "
+            f"{r['fd'] / r['aba']:.2f} | {r['teleop']:.1f} | {r['teleop'] / r['aba']:.1f} | "
+            f"{r['teleop_default_plant']:.1f} |"
+        )
+    lines += ["", cpp_note + ".", "",
+              "The teleop step is one 1 kHz control step of a master/slave pair of the robot: two "
+              "observer steps, two P+d torques with gravity compensation, two delay-channel "
+              "lookups, the human and wall forces, and both plants integrated with RK4 over the "
+              "step (one RK4 step when the plant runs at the control rate, two at the default "
+              "0.5 ms), with logging every 100 steps.", "",
+              "## Bounds estimation", "",
+              "| robot | nv | seconds | samples | evaluations |", "|---|---|---|---|---|"]
+    lines += [f"| {b['robot']} | {b['nv']} | {b['seconds']:.2f} | {b['samples']} | "
+              f"{b['evaluations']} |" for b in btimes]
+    lines += ["", "## Real-time factor (observer feedback, 1 kHz control)", "",
+              "| scenario | plant step (ms) | simulated s per wall-clock s |", "|---|---|---|"]
+    lines += [f"| {r['scenario']} | {r['plant_dt'] * 1e3:.2f} | {r['realtime_factor']:.1f} |"
+              for r in rtf]
+    lines += ["", "## Memory", "",
+              f"{mem['seconds']:.0f} s of the paper's scenario at 1 kHz, logging every "
+              f"{mem['log_every']} steps ({mem['samples']} samples): the time series take "
+              f"{mem['log_mb']:.1f} MB and the process's peak RSS grew by "
+              f"{mem['rss_increase_mb']:.1f} MB (budget: 64 MB). Delay channels keep only "
+              "dbar / dt + 2 samples.", "",
+              "![cost against n](cost_vs_n.png)", ""]
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="iiobs bench", description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default=str(BUNDLED_ROBOTS_DIR.parent / "benchmarks"))
+    parser.add_argument("--quick", action="store_true", help="fewer repetitions (a smoke run)")
+    args = parser.parse_args(argv)
+    print(run(Path(args.out), quick=args.quick))
+    return 0
