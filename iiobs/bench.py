@@ -50,7 +50,9 @@ def step_costs(name: str, locked, number: int, repeat: int, teleop_seconds: floa
     robot = load_robot(name, locked_joints=locked)
     rng = np.random.default_rng(0)
     y = robot.q_reference + 0.05 * rng.standard_normal(robot.nv)
-    u = robot.gravity(y)
+    # non-zero torque: with u = 0 on a gravity-free arm the estimate decays into denormals,
+    # which cost far more than normal floats and say nothing about a real step
+    u = robot.gravity(y) + 0.1
     cfg = robot.configuration(y)
     m, d, v = robot.model, robot.data, 0.05 * np.ones(robot.nv)
     obs = AugmentedIIObserver(robot, _quick_bounds(robot, y))
@@ -63,7 +65,8 @@ def step_costs(name: str, locked, number: int, repeat: int, teleop_seconds: floa
         "observer": _median_us(lambda: obs.step(y, u, 1e-3), number, repeat),
         "fd": _median_us(lambda: fd.step(y, u, 1e-3), number, repeat),
     }
-    row["teleop"], row["teleop_default_plant"] = teleop_step_us(name, locked, teleop_seconds)
+    row["teleop"], row["teleop_default_plant"], row["teleop_euler"] = teleop_step_us(
+        name, locked, teleop_seconds)
     return row
 
 
@@ -85,21 +88,23 @@ def _arm_setup(name: str, locked):
     return sc
 
 
-def teleop_step_us(name: str, locked, seconds: float) -> tuple[float, float]:
+def teleop_step_us(name: str, locked, seconds: float) -> tuple[float, float, float]:
     """Wall time per 1 kHz control step (two observers, two P+d controllers, two delay
-    lookups, human and wall forces, both plants), plant at the control rate and at default."""
+    lookups, human and wall forces, both plants): RK4 plant at the control rate, RK4 at the
+    default plant step, semi-implicit Euler at the control rate."""
     sc = _arm_setup(name, locked)
     out = []
-    for plant_dt in (1e-3, "auto"):
+    for plant_dt, integrator in ((1e-3, "rk4"), ("auto", "rk4"), (1e-3, "semi_implicit_euler")):
         sc.values["control"]["plant_dt"] = plant_dt
+        sc.values["control"]["integrator"] = integrator
         setup = resolve(sc)
         runs = [simulate(setup, "observer", duration=seconds) for _ in range(3)]
         for r in runs:
             if r.diverged:
                 raise RuntimeError(f"{name}: benchmark scenario diverged at {r.diverged}")
-        out.append(float(np.median([r.info["wall_clock_s"] / r.info["simulated"]
+        out.append(float(np.median([r.info["wall_clock_s"] / r.info["duration"]
                                     for r in runs])) * 1e3)  # us per 1 ms control step
-    return out[0], out[1]
+    return out[0], out[1], out[2]
 
 
 def bounds_times(names) -> list[dict]:
@@ -117,27 +122,27 @@ def realtime_factors(seconds: float) -> list[dict]:
     rows = []
     for label, make, locked in (("paper (planar_2dof)", paper_scenario, []),
                                 ("panda (7 DOF)", lambda: arm_scenario("panda"), PANDA_FINGERS)):
-        for plant_dt in (1e-3, "auto"):
+        for plant_dt, integrator in ((1e-3, "rk4"), ("auto", "rk4"), (1e-3, "semi_implicit_euler")):
             sc = make()
             sc.values["control"]["plant_dt"] = plant_dt
+            sc.values["control"]["integrator"] = integrator
             setup = resolve(sc)
             res = simulate(setup, "observer", duration=seconds)
             rows.append({"scenario": label, "plant_dt": res.info["plant_dt"],
-                         "realtime_factor": res.info["realtime_factor"]})
+                         "integrator": integrator, "realtime_factor": res.info["realtime_factor"]})
     return rows
 
 
 _MEMORY_SCRIPT = textwrap.dedent("""
     import json, resource, sys, numpy as np
     from iiobs.scenario import paper_scenario, resolve, simulate
-    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     sc = paper_scenario()
     sc.values["control"]["plant_dt"] = 1e-3
     sc.values["control"]["log_every"] = int(sys.argv[2])
     res = simulate(resolve(sc), "observer", duration=float(sys.argv[1]))
-    after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     size = sum(a.nbytes for a in res.series.values()) + res.t.nbytes
-    print(json.dumps({"rss_increase_mb": (after - before) / 1024, "log_mb": size / 2**20,
+    print(json.dumps({"peak_rss_mb": peak / 1024, "log_mb": size / 2**20,
                       "samples": int(res.t.size), "stable": res.diverged is None}))
 """)
 
@@ -307,36 +312,38 @@ def report(rows, btimes, rtf, mem, cpp_note) -> str:
         "## Per-step cost",
         "",
         "| robot | nv | aba C++ (us) | aba Python (us) | observer step (us) | observer / aba | "
-        "FD step (us) | FD / aba | teleop step, plant at 1 kHz (us) | teleop / aba | "
-        "teleop step, default plant (us) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "FD step (us) | FD / aba | teleop step, RK4 plant at 1 kHz (us) | teleop / aba | "
+        "teleop step, RK4 at 0.5 ms (us) | teleop step, Euler at 1 kHz (us) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
             f"| {r['robot']} | {r['nv']} | {_f(r['cpp_aba'])} | {r['aba']:.2f} | "
             f"{r['observer']:.2f} | {r['observer'] / r['aba']:.2f} | {r['fd']:.2f} | "
             f"{r['fd'] / r['aba']:.2f} | {r['teleop']:.1f} | {r['teleop'] / r['aba']:.1f} | "
-            f"{r['teleop_default_plant']:.1f} |"
+            f"{r['teleop_default_plant']:.1f} | {r['teleop_euler']:.1f} |"
         )
     lines += ["", cpp_note + ".", "",
               "The teleop step is one 1 kHz control step of a master/slave pair of the robot: two "
               "observer steps, two P+d torques with gravity compensation, two delay-channel "
               "lookups, the human and wall forces, and both plants integrated with RK4 over the "
               "step (one RK4 step when the plant runs at the control rate, two at the default "
-              "0.5 ms), with logging every 100 steps.", "",
+              "0.5 ms; or one semi-implicit Euler step), with logging every 100 steps.", "",
               "## Bounds estimation", "",
               "| robot | nv | seconds | samples | evaluations |", "|---|---|---|---|---|"]
     lines += [f"| {b['robot']} | {b['nv']} | {b['seconds']:.2f} | {b['samples']} | "
               f"{b['evaluations']} |" for b in btimes]
     lines += ["", "## Real-time factor (observer feedback, 1 kHz control)", "",
-              "| scenario | plant step (ms) | simulated s per wall-clock s |", "|---|---|---|"]
-    lines += [f"| {r['scenario']} | {r['plant_dt'] * 1e3:.2f} | {r['realtime_factor']:.1f} |"
-              for r in rtf]
+              "| scenario | plant step (ms) | integrator | simulated s per wall-clock s |",
+              "|---|---|---|---|"]
+    lines += [f"| {r['scenario']} | {r['plant_dt'] * 1e3:.2f} | {r['integrator']} | "
+              f"{r['realtime_factor']:.1f} |" for r in rtf]
     lines += ["", "## Memory", "",
               f"{mem['seconds']:.0f} s of the paper's scenario at 1 kHz, logging every "
               f"{mem['log_every']} steps ({mem['samples']} samples): the time series take "
-              f"{mem['log_mb']:.1f} MB and the process's peak RSS grew by "
-              f"{mem['rss_increase_mb']:.1f} MB (budget: 64 MB). Delay channels keep only "
+              f"{mem['log_mb']:.1f} MB (budget: 64 MB; logging every step would take 10 times "
+              f"that) and the whole process peaked at {mem['peak_rss_mb']:.0f} MB RSS "
+              "(Python, numpy, Pinocchio and numba included). Delay channels keep only "
               "dbar / dt + 2 samples.", "",
               "![cost against n](cost_vs_n.png)", ""]
     return "\n".join(lines)

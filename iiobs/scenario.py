@@ -39,6 +39,7 @@ SCENARIO_DIR = Path(str(resources.files("iiobs.scenarios")))
 FEEDBACKS = ("state", "observer", "finite_difference")
 
 _num = (int, float)
+REQUIRED = object()  # a schema default: the key must be given
 
 
 def _is_num(v) -> bool:
@@ -67,7 +68,7 @@ _VEC3 = lambda v: isinstance(v, list) and len(v) == 3 and all(_is_num(x) for x i
 SCHEMA: dict[str, dict[str, tuple]] = {
     "": {"name": ("scenario", _STR, "a string"), "duration": (40.0, _POS, "a number > 0")},
     "robots": {
-        "master": (None, _STR, "a URDF path or robot name"),
+        "master": (REQUIRED, _STR, "a URDF path or robot name"),
         "slave": (None, _OPT_STR, "a URDF path or robot name"),
         "locked_joints": ([], lambda v: isinstance(v, list) and all(map(_STR, v)), "a list of joint names"),
         "frame": (None, _OPT_STR, "a frame name"),
@@ -82,6 +83,8 @@ SCHEMA: dict[str, dict[str, tuple]] = {
     "control": {
         "rate_hz": (1000.0, _POS, "a number > 0"),
         "plant_dt": ("auto", _num_or("auto"), "'auto' or a number > 0"),
+        "integrator": ("rk4", lambda v: v in ("rk4", "semi_implicit_euler"),
+                       "'rk4' or 'semi_implicit_euler'"),
         "p": (100.0, _num_vec_or("inertia"), "a number, a list, or 'inertia'"),
         "bandwidth": (10.0, _POS, "a number > 0 (rad/s)"),
         "k_master": ("eq14", _num_vec_or("eq14"), "a number, a list, or 'eq14'"),
@@ -128,19 +131,19 @@ SCHEMA: dict[str, dict[str, tuple]] = {
 DELAY_SCHEMA: dict[str, dict[str, tuple]] = {
     "constant": {"delay": (0.0, lambda v: _is_num(v) and v >= 0, "a number >= 0 (s)")},
     "sinusoidal": {
-        "mean": (None, lambda v: _is_num(v) and v >= 0, "a number >= 0 (s)"),
-        "amplitude": (None, lambda v: _is_num(v) and v >= 0, "a number >= 0 (s)"),
+        "mean": (REQUIRED, lambda v: _is_num(v) and v >= 0, "a number >= 0 (s)"),
+        "amplitude": (REQUIRED, lambda v: _is_num(v) and v >= 0, "a number >= 0 (s)"),
         "frequency_hz": (0.5, lambda v: _is_num(v) and v >= 0, "a number >= 0"),
         "phase": (0.0, _is_num, "a number (rad)"),
     },
     "jitter": {
-        "mean": (None, lambda v: _is_num(v) and v >= 0, "a number >= 0 (s)"),
-        "amplitude": (None, lambda v: _is_num(v) and v >= 0, "a number >= 0 (s)"),
+        "mean": (REQUIRED, lambda v: _is_num(v) and v >= 0, "a number >= 0 (s)"),
+        "amplitude": (REQUIRED, lambda v: _is_num(v) and v >= 0, "a number >= 0 (s)"),
         "bandwidth_hz": (2.0, _POS, "a number > 0"),
         "components": (6, lambda v: isinstance(v, int) and v >= 1, "an integer >= 1"),
         "seed": (0, lambda v: isinstance(v, int), "an integer"),
     },
-    "trace": {"file": (None, _STR, "a CSV file of (time, delay)")},
+    "trace": {"file": (REQUIRED, _STR, "a CSV file of (time, delay)")},
 }
 
 
@@ -166,12 +169,9 @@ def _section(table: dict, schema: dict, where: str, source: str) -> dict:
                          f"(allowed: {', '.join(schema)})")
     out = {}
     for key, (default, ok, what) in schema.items():
-        value = table.get(key, default)
-        if key not in table and default is None and what.startswith(("a URDF", "a CSV", "a number")):
-            if where in ("robots",) and key == "slave":
-                out[key] = None
-                continue
+        if key not in table and default is REQUIRED:
             raise IiobsError(f"{source}: [{where}] needs '{key}' ({what})")
+        value = table.get(key, default)
         if key in table and not ok(value):
             raise IiobsError(f"{source}: [{where}] {key} = {value!r} must be {what}")
         out[key] = copy.deepcopy(value)
@@ -201,8 +201,6 @@ def parse_scenario(data: dict, source: str) -> Scenario:
                              f"{', '.join(DELAY_SCHEMA)}, got {kind!r}")
         values[f"delay.{side}"] = {"kind": kind, **_section(table, DELAY_SCHEMA[kind],
                                                             f"delay.{side}", source)}
-    if values["robots"]["master"] is None:
-        raise IiobsError(f"{source}: [robots] needs 'master'")
     return Scenario(values, source)
 
 
@@ -439,7 +437,7 @@ def simulate(setup: Setup, feedback: str, duration: float | None = None,
         plant_dt=plant_dt, q0_master=setup.q0_master, q0_slave=setup.q0_slave,
         v0_master=setup.v0_master, v0_slave=setup.v0_slave, init_master=init_m,
         init_slave=init_s, log_every=ctl["log_every"], progress=progress,
-        label=f"{sc.name} [{feedback}]",
+        label=f"{sc.name} [{feedback}]", integrator=ctl["integrator"],
     )
     result.info.update(
         scenario=sc.name, feedback=feedback,

@@ -178,6 +178,16 @@ class Teleoperator:
             v = v + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
         return q, v
 
+    def _semi_implicit_euler(self, side: _Side, t: float, q: np.ndarray, v: np.ndarray,
+                             h: float, steps: int):
+        """v += h a(q, v); q += h v: one ABA per step (what MuJoCo does by default)."""
+        for i in range(steps):
+            v = v + h * self._accel(side, t + i * h, q, v)
+            q = q + h * v
+        return q, v
+
+    INTEGRATORS = ("rk4", "semi_implicit_euler")
+
     # ---- simulation --------------------------------------------------------------------
     def simulate(
         self,
@@ -193,12 +203,15 @@ class Teleoperator:
         log_every: int = 1,
         progress: bool = False,
         label: str = "",
+        integrator: str = "rk4",
     ) -> TeleopResult:
         """Run for ``duration`` s. ``plant_dt`` defaults to control_dt / 2 (at most 0.5 ms):
         on the paper's scenario and kinova's (1 kN/m, 100 N s/m wall) it is within 1e-5 rad of
         a 0.125 ms step over 12 s, contact included. ``init_*`` are passed to the estimators' reset
         (e.g. ``{"xh0": [...], "r0": 2.0}``). Logs every ``log_every``-th control step.
         Divergence (non-finite or blown-up state) stops the run and keeps what was computed.
+        ``integrator``: "rk4" (default) or "semi_implicit_euler" (4x cheaper per plant step,
+        first order).
         """
         if not (math.isfinite(duration) and duration > 0):
             raise IiobsError(f"duration must be a positive number of seconds, got {duration!r}")
@@ -210,6 +223,10 @@ class Teleoperator:
             raise IiobsError(f"plant_dt must be in (0, control_dt], got {plant_dt!r}")
         if not (isinstance(log_every, int) and log_every >= 1):
             raise IiobsError(f"log_every must be a positive integer, got {log_every!r}")
+        if integrator not in self.INTEGRATORS:
+            raise IiobsError(f"integrator must be one of {', '.join(self.INTEGRATORS)}, "
+                             f"got {integrator!r}")
+        advance = self._rk4 if integrator == "rk4" else self._semi_implicit_euler
         substeps = max(1, int(round(control_dt / plant_dt)))
         h = control_dt / substeps
         n, m, s = self.nv, self.master, self.slave
@@ -255,8 +272,8 @@ class Teleoperator:
                 log.record(self, t, qm, qs, vm, vs, contact, ch_m.last_delay, ch_s.last_delay)
             if k == steps:
                 break
-            qm, vm = self._rk4(m, t, qm, vm, h, substeps)
-            qs, vs = self._rk4(s, t, qs, vs, h, substeps)
+            qm, vm = advance(m, t, qm, vm, h, substeps)
+            qs, vs = advance(s, t, qs, vs, h, substeps)
             diverged = _blown_up(t + control_dt, qm, vm, qs, vs)
             if diverged:
                 break
@@ -272,7 +289,8 @@ class Teleoperator:
             "master": m.robot.name, "slave": s.robot.name, "nv": n,
             "estimator_master": m.estimator.name, "estimator_slave": s.estimator.name,
             "duration": duration, "simulated": float(t_arr[-1]) if t_arr.size else 0.0,
-            "control_dt": control_dt, "plant_dt": h, "wall_clock_s": wall,
+            "control_dt": control_dt, "plant_dt": h, "integrator": integrator,
+            "wall_clock_s": wall,
             "realtime_factor": (float(t_arr[-1]) / wall) if wall > 0 and t_arr.size else None,
             "gains": {"p": self.p.tolist(), "k_master": m.k.tolist(), "k_slave": s.k.tolist()},
             "gain_condition": self.gain_check.as_dict(),
