@@ -134,15 +134,27 @@ def realtime_factors(seconds: float) -> list[dict]:
 
 
 _MEMORY_SCRIPT = textwrap.dedent("""
-    import json, resource, sys, numpy as np
+    import json, sys
     from iiobs.scenario import paper_scenario, resolve, simulate
+
+    def peak_mb():
+        # VmHWM, not ru_maxrss: Linux carries ru_maxrss over from the parent across fork
+        for line in open("/proc/self/status"):
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024
+        raise RuntimeError("no VmHWM in /proc/self/status")
+
     sc = paper_scenario()
     sc.values["control"]["plant_dt"] = 1e-3
     sc.values["control"]["log_every"] = int(sys.argv[2])
-    res = simulate(resolve(sc), "observer", duration=float(sys.argv[1]))
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    setup = resolve(sc)
+    simulate(setup, "observer", duration=0.01)  # imports and compiled kernels loaded
+    before = peak_mb()
+    res = simulate(setup, "observer", duration=float(sys.argv[1]))
+    peak = peak_mb()
     size = sum(a.nbytes for a in res.series.values()) + res.t.nbytes
-    print(json.dumps({"peak_rss_mb": peak / 1024, "log_mb": size / 2**20,
+    print(json.dumps({"peak_rss_mb": peak, "growth_mb": peak - before,
+                      "log_mb": size / 2**20,
                       "samples": int(res.t.size), "stable": res.diverged is None}))
 """)
 
@@ -342,9 +354,9 @@ def report(rows, btimes, rtf, mem, cpp_note) -> str:
               f"{mem['seconds']:.0f} s of the paper's scenario at 1 kHz, logging every "
               f"{mem['log_every']} steps ({mem['samples']} samples): the time series take "
               f"{mem['log_mb']:.1f} MB (budget: 64 MB; logging every step would take 10 times "
-              f"that) and the whole process peaked at {mem['peak_rss_mb']:.0f} MB RSS "
-              "(Python, numpy, Pinocchio and numba included). Delay channels keep only "
-              "dbar / dt + 2 samples.", "",
+              f"that). The run raised the process's peak RSS by {mem['growth_mb']:.1f} MB, to "
+              f"{mem['peak_rss_mb']:.0f} MB (Python, numpy, Pinocchio and numba included). "
+              "Delay channels keep only dbar / dt + 2 samples.", "",
               "![cost against n](cost_vs_n.png)", ""]
     return "\n".join(lines)
 

@@ -83,7 +83,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     for fb, res in runs.items():
         m = res.metrics
         line = (f"{fb:>17}: stable={m['stable']} sync_error_max={m['sync_error_max']:.4f} rad "
-                f"contact_time={m['contact_time']} s wall={m['wall_s']:.1f} s")
+                f"contact_time={_round(m['contact_time'])} s wall={m['wall_s']:.1f} s")
         if "est_error_max_after_0p5s" in m and m["est_error_max_after_0p5s"] is not None:
             line += f" est_error_max_after_0p5s={m['est_error_max_after_0p5s']:.3g} rad/s"
         print(line)
@@ -114,6 +114,10 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     print((Path(args.out) / "comparison.md").read_text(), end="")
     print(f"wrote {args.out}/comparison.csv, comparison.md and figures")
     return 0 if all(r["stable"] for r in rows if r["estimator"] != "finite_difference") else 1
+
+
+def _round(x: float | None) -> float | None:
+    return None if x is None else round(x, 4)
 
 
 def _json_default(obj):

@@ -20,7 +20,7 @@ import numpy as np
 import pinocchio as pin
 
 from .controller import GainCheck, PDGains, check_gains, pd_torque
-from .delay import DelayChannel, DelayProfile
+from .delay import ConstantDelay, DelayChannel, DelayProfile
 from .environment import HumanForce, Wall
 from .errors import IiobsError
 from .estimators import VelocityEstimator, check_vector
@@ -118,8 +118,6 @@ class Teleoperator:
         measure_interaction: bool = True,
         gravity_compensation: bool = True,
     ) -> None:
-        from .delay import ConstantDelay
-
         if master.nv != slave.nv:
             raise IiobsError(
                 f"master {master.name} has nv = {master.nv} but slave {slave.name} has nv = "

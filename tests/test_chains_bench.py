@@ -37,5 +37,6 @@ def test_bench_measures_and_reports():
     assert all(row[k] > 0 for k in ("aba", "observer", "fd", "teleop"))
     row["cpp_aba"] = None
     text = report([row], [], [], {"seconds": 1.0, "log_every": 10, "samples": 100,
-                                  "log_mb": 0.1, "peak_rss_mb": 100.0}, "C++ n/a")
+                                  "log_mb": 0.1, "peak_rss_mb": 100.0,
+                                  "growth_mb": 1.0}, "C++ n/a")
     assert "| planar_2dof | 2 | n/a |" in text and "## Memory" in text
