@@ -402,6 +402,8 @@ def _estimator(kind: str, robot: Robot, bounds: Bounds, setup: Setup, side: str)
         return FiniteDifference(robot.nv, ob["fd_cutoff_hz"]), {}
     if kind != "observer":
         raise IiobsError(f"unknown feedback '{kind}' (choose from {', '.join(FEEDBACKS)})")
+    # kx's alpha k r^2 / 4 term dominates the damping's energy (Eq. 13); with per-joint k the
+    # largest is the conservative scalar
     k = np.max(np.atleast_1d(setup.gains.k_master if side == "master" else setup.gains.k_slave))
     kx_max = ob["kx_max"]
     if kx_max == "none":
