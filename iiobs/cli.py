@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
+import warnings
 from pathlib import Path
 from typing import Sequence
 
@@ -45,15 +47,27 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
-def _cmd_run(args: argparse.Namespace) -> int:
-    import warnings
+def _require_positive(option: str, value: float | None, unit: str) -> None:
+    if value is not None and not value > 0:
+        raise IiobsError(f"{option} must be a positive number of {unit}, got {value}")
 
+
+@contextlib.contextmanager
+def _warnings_to_stderr():
+    """Run the body, then print each warning it raised as one 'iiobs: warning:' line."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        yield
+    for w in caught:
+        print(f"iiobs: warning: {w.message}", file=sys.stderr)
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
     from .metrics import compare_q1
     from .plots import run_figures
     from .scenario import arm_scenario, load_scenario, paper_scenario, resolve, simulate
 
-    if args.duration is not None and not args.duration > 0:
-        raise IiobsError(f"--duration must be a positive number of seconds, got {args.duration}")
+    _require_positive("--duration", args.duration, "seconds")
     if args.scenario:
         scenario = load_scenario(args.scenario)
     elif args.source:
@@ -64,12 +78,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     feedbacks = ["state", "observer"] if args.feedback == "both" else [args.feedback]
     out = Path(args.out)
     runs = {}
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
+    with _warnings_to_stderr():
         for fb in feedbacks:
             runs[fb] = simulate(setup, fb, duration=args.duration, progress=True)
-    for w in caught:
-        print(f"iiobs: warning: {w.message}", file=sys.stderr)
     metrics: dict = {"scenario": scenario.name, "master": setup.master.name,
                      "slave": setup.slave.name, "nv": setup.master.nv}
     for fb, res in runs.items():
@@ -96,21 +107,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
-    import warnings
-
     from .compare import compare, parse_pairs
 
-    if args.duration is not None and not args.duration > 0:
-        raise IiobsError(f"--duration must be a positive number of seconds, got {args.duration}")
-    if args.rate is not None and not args.rate > 0:
-        raise IiobsError(f"--rate must be a positive number of Hz, got {args.rate}")
+    _require_positive("--duration", args.duration, "seconds")
+    _require_positive("--rate", args.rate, "Hz")
     entries = parse_pairs(args.sources, args.slave_of)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
+    with _warnings_to_stderr():
         rows = compare(entries, args.out, duration=args.duration, rate_hz=args.rate,
                        kx_cap=args.kx_cap)
-    for w in caught:
-        print(f"iiobs: warning: {w.message}", file=sys.stderr)
     print((Path(args.out) / "comparison.md").read_text(), end="")
     print(f"wrote {args.out}/comparison.csv, comparison.md and figures")
     return 0 if all(r["stable"] for r in rows if r["estimator"] != "finite_difference") else 1

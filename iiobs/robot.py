@@ -208,8 +208,9 @@ class Robot:
         self.lower_limits, self.upper_limits = lower, upper
         self.q_reference = self.coordinates(q_reference_config)
         # CRBA fills only the upper triangle in C++; some Python bindings complete it. Find out
-        # once, at a generic configuration, rather than symmetrizing on every call.
-        probe = pin.crba(model, self.data, pin.randomConfiguration(model, -np.ones(self.nq), np.ones(self.nq)))
+        # once, at a generic (fixed, so deterministic) configuration, rather than symmetrizing
+        # on every call.
+        probe = pin.crba(model, self.data, self.configuration(np.full(self.nv, 0.3)))
         self._crba_upper_only = not np.allclose(probe, probe.T, rtol=0, atol=1e-14)
         self.frame = frame if frame is not None else self._last_frame()
         self.frame_index = self.frame_id(self.frame)

@@ -28,7 +28,7 @@ from .estimators import FiniteDifference, TrueVelocity
 from .metrics import run_metrics
 from .observer import AugmentedIIObserver
 from .robot import Robot, load_robot
-from .teleop import Teleoperator, TeleopResult
+from .teleop import Teleoperator, TeleopResult, require_same_nv
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -309,11 +309,7 @@ def resolve(scenario: Scenario, slave_override: str | None = None) -> Setup:
     # Two loads even for one model: each plant needs its own Pinocchio data.
     master = load(rob["master"])
     slave = load(slave_override or rob["slave"] or rob["master"])
-    if master.nv != slave.nv:
-        raise IiobsError(
-            f"master {master.name} has nv = {master.nv} but slave {slave.name} has nv = "
-            f"{slave.nv}: joint-space P+d coupling needs the same number of joints"
-        )
+    require_same_nv(master, slave)
     n = master.nv
     ini = sc["initial"]
     q0m = _vector(ini["q_master"], master.q_reference, "initial q_master", n)

@@ -33,6 +33,15 @@ BLOWUP_VELOCITY = 1e3
 BLOWUP_POSITION = 1e3
 
 
+def require_same_nv(master: Robot, slave: Robot) -> None:
+    """Joint-space P+d couples joint j to joint j: both arms need the same nv."""
+    if master.nv != slave.nv:
+        raise IiobsError(
+            f"master {master.name} has nv = {master.nv} but slave {slave.name} has nv = "
+            f"{slave.nv}: joint-space P+d coupling needs the same number of joints"
+        )
+
+
 class _Side:
     """One robot's true plant, its interaction force and its controller state."""
 
@@ -118,11 +127,7 @@ class Teleoperator:
         measure_interaction: bool = True,
         gravity_compensation: bool = True,
     ) -> None:
-        if master.nv != slave.nv:
-            raise IiobsError(
-                f"master {master.name} has nv = {master.nv} but slave {slave.name} has nv = "
-                f"{slave.nv}: joint-space P+d coupling needs the same number of joints"
-            )
+        require_same_nv(master, slave)
         for role, est, robot in (("master", estimator_master, master),
                                  ("slave", estimator_slave, slave)):
             if not isinstance(est, VelocityEstimator) or est.nv != robot.nv:
@@ -158,14 +163,22 @@ class Teleoperator:
         side.force = self.wall.force(side.position(), J @ v)
         return J.T @ side.force
 
-    def _accel(self, side: _Side, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        tau = side.tau + self._interaction(side, t, q, v)
-        return pin.aba(side.model, side.data, side.robot.configuration(q), v, tau)
+    def _accel(self, side: _Side, t: float, q: np.ndarray, v: np.ndarray,
+               interaction: np.ndarray | None = None) -> np.ndarray:
+        """Plant acceleration; ``interaction`` is the torque of :meth:`_interaction` at (t, q, v)
+        when the caller already has it."""
+        if interaction is None:
+            interaction = self._interaction(side, t, q, v)
+        return pin.aba(side.model, side.data, side.robot.configuration(q), v,
+                       side.tau + interaction)
 
-    def _rk4(self, side: _Side, t: float, q: np.ndarray, v: np.ndarray, h: float, steps: int):
+    # Both integrators take the interaction torque at (t, q, v), which the control instant has
+    # just computed, for their first evaluation.
+    def _rk4(self, side: _Side, t: float, q: np.ndarray, v: np.ndarray, h: float, steps: int,
+             interaction: np.ndarray):
         for i in range(steps):
             s = t + i * h
-            a1 = self._accel(side, s, q, v)
+            a1 = self._accel(side, s, q, v, interaction if i == 0 else None)
             q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
             a2 = self._accel(side, s + 0.5 * h, q2, v2)
             q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
@@ -177,10 +190,10 @@ class Teleoperator:
         return q, v
 
     def _semi_implicit_euler(self, side: _Side, t: float, q: np.ndarray, v: np.ndarray,
-                             h: float, steps: int):
+                             h: float, steps: int, interaction: np.ndarray):
         """v += h a(q, v); q += h v: one ABA per step (what MuJoCo does by default)."""
         for i in range(steps):
-            v = v + h * self._accel(side, t + i * h, q, v)
+            v = v + h * self._accel(side, t + i * h, q, v, interaction if i == 0 else None)
             q = q + h * v
         return q, v
 
@@ -270,8 +283,8 @@ class Teleoperator:
                 log.record(self, t, qm, qs, vm, vs, contact, ch_m.last_delay, ch_s.last_delay)
             if k == steps:
                 break
-            qm, vm = advance(m, t, qm, vm, h, substeps)
-            qs, vs = advance(s, t, qs, vs, h, substeps)
+            qm, vm = advance(m, t, qm, vm, h, substeps, tau_h)
+            qs, vs = advance(s, t, qs, vs, h, substeps, tau_e)
             diverged = _blown_up(t + control_dt, qm, vm, qs, vs)
             if diverged:
                 break
