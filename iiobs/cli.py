@@ -74,6 +74,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         scenario = arm_scenario(args.source)
     else:
         scenario = paper_scenario()
+    if args.realism is not None or args.seed is not None:
+        scenario = scenario.with_realism(args.realism, args.seed)
     setup = resolve(scenario, slave_override=args.slave)
     feedbacks = ["state", "observer"] if args.feedback == "both" else [args.feedback]
     out = Path(args.out)
@@ -100,6 +102,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(line)
         if res.diverged:
             print(f"{'':>19}diverged at {res.diverged}")
+        if "realism" in m:
+            print(f"{'':>19}{_realism_line(m['realism'])}")
     if "state_vs_observer_q1_rms" in metrics:
         print(f"state vs observer q_m1 RMS difference: {metrics['state_vs_observer_q1_rms']:.3g} rad")
     print(f"wrote {out}/metrics.json, logs (npz, csv) and {len(figures)} figures")
@@ -114,10 +118,27 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     entries = parse_pairs(args.sources, args.slave_of)
     with _warnings_to_stderr():
         rows = compare(entries, args.out, duration=args.duration, rate_hz=args.rate,
-                       kx_cap=args.kx_cap)
-    print((Path(args.out) / "comparison.md").read_text(), end="")
-    print(f"wrote {args.out}/comparison.csv, comparison.md and figures")
+                       kx_cap=args.kx_cap, realism=tuple(args.realism), seed=args.seed)
+    table = Path(args.out) / ("comparison.md" if args.realism == ["ideal"] else "realism.md")
+    print(table.read_text(), end="")
+    print(f"wrote {args.out}/comparison.csv, {table.name} and figures")
     return 0 if all(r["stable"] for r in rows if r["estimator"] != "finite_difference") else 1
+
+
+def _realism_line(r: dict) -> str:
+    parts = [f"realism {r['preset']} (seed {r['seed']}):"]
+    for role in ("master", "slave"):
+        side = r[role]
+        text = f"{role} torque residual {side['torque_residual_rms_max']:.3g} N m RMS"
+        if side["sensor"]:
+            text += (f", {side['sensor']['stale']} stale and {side['sensor']['dropped']} "
+                     "dropped samples")
+        if side["channel_in"]:
+            c = side["channel_in"]
+            text += (f", incoming loss {100 * c['loss_fraction']:.2g} % (bursts of "
+                     f"{c['mean_burst']:.2g}), a packet held up to {1e3 * c['hold_max_s']:.3g} ms")
+        parts.append(text + ";")
+    return " ".join(parts)[:-1]
 
 
 def _round(x: float | None) -> float | None:
@@ -130,6 +151,27 @@ def _json_default(obj):
     if isinstance(obj, np.generic):
         return obj.item()
     raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+
+
+def _realism_options(p: argparse.ArgumentParser, several: bool) -> None:
+    from .realism import PRESET_NAMES
+
+    what = "sensors, model error, friction and lossy channels"
+    if several:
+        p.add_argument("--realism", nargs="+", choices=PRESET_NAMES, default=["ideal"],
+                       metavar="PRESET", help=f"{what}: one or more of {', '.join(PRESET_NAMES)}")
+    else:
+        p.add_argument("--realism", choices=PRESET_NAMES, metavar="PRESET",
+                       help=f"{what}: {', '.join(PRESET_NAMES)} (default: the scenario's "
+                            "[realism], else ideal)")
+    p.add_argument("--seed", type=_seed, help="seed of the realism draws (default: the "
+                                              "scenario's, else 0)")
+
+
+def _seed(text: str) -> int:
+    if not text.isdigit():
+        raise argparse.ArgumentTypeError(f"a seed is an integer >= 0, got {text!r}")
+    return int(text)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -153,6 +195,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario", help="scenario TOML file")
     p.add_argument("--feedback", choices=["observer", "state", "both"], default="both")
     p.add_argument("--duration", type=float, help="simulated seconds (default: the scenario's)")
+    _realism_options(p, several=False)
     p.add_argument("--out", default="out", help="output folder (default: out/)")
     p.set_defaults(func=_cmd_run)
 
@@ -164,6 +207,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rate", type=float, help="control rate in Hz (default: the scenario's)")
     p.add_argument("--kx-cap", action="store_true",
                    help="beyond the paper: cap the observer's kx at the control rate")
+    _realism_options(p, several=True)
     p.add_argument("--out", default="out/compare", help="output folder")
     p.set_defaults(func=_cmd_compare)
 

@@ -1,7 +1,8 @@
 """Observer against state feedback and finite differences on real arms: one table, figures.
 
 Each arm (or master/slave pair) runs its default scenario (see :func:`iiobs.scenario.arm_scenario`)
-three times, with state feedback, the augmented I&I observer and finite difference + low-pass.
+three times, with state feedback, the augmented I&I observer and finite difference + low-pass,
+under each asked realism preset (``ideal`` by default; see :mod:`iiobs.realism`).
 """
 
 from __future__ import annotations
@@ -16,9 +17,9 @@ from .errors import IiobsError
 from .scenario import FEEDBACKS, arm_scenario, resolve, simulate
 from .teleop import TeleopResult
 
-COLUMNS = ("robot", "nv", "estimator", "rate_hz", "lam1", "lam2", "c", "kx_min", "kx_max",
+COLUMNS = ("robot", "nv", "realism", "estimator", "rate_hz", "lam1", "lam2", "c", "kx_min", "kx_max",
            "ks_max", "sync_error_rms", "sync_error_max", "est_error_rms",
-           "est_error_max_after_0p5s", "torque_peak", "contact_time", "released",
+           "est_error_max_after_0p5s", "torque_peak", "torque_residual_rms_max", "contact_time", "released",
            "max_joint_motion", "stable", "wall_s", "realtime_factor")
 
 
@@ -38,13 +39,16 @@ def parse_pairs(sources: list[str], pairs: list[str]) -> list[tuple[str, str | N
 def _row(label: str, res: TeleopResult, rate_hz: float) -> dict:
     m, b = res.metrics, res.info["bounds_master"]
     return {
-        "robot": label, "nv": res.info["nv"], "estimator": res.info["feedback"],
+        "robot": label, "nv": res.info["nv"],
+        "realism": (res.info["realism"] or {"preset": "ideal"})["preset"],
+        "estimator": res.info["feedback"],
         "rate_hz": rate_hz, "lam1": b["lam1"], "lam2": b["lam2"], "c": b["c"],
         "kx_min": m.get("kx_min"), "kx_max": m.get("kx_max"), "ks_max": m.get("ks_max"),
         "sync_error_rms": m["sync_error_rms"], "sync_error_max": m["sync_error_max"],
         "est_error_rms": m.get("est_error_rms"),
         "est_error_max_after_0p5s": m.get("est_error_max_after_0p5s"),
-        "torque_peak": m["torque_peak"], "contact_time": m["contact_time"],
+        "torque_peak": m["torque_peak"], "torque_residual_rms_max": _residual(res),
+        "contact_time": m["contact_time"],
         "released": m["released"], "max_joint_motion": m["max_joint_motion"],
         "stable": m["stable"], "wall_s": m["wall_s"], "realtime_factor": m["realtime_factor"],
     }
@@ -60,6 +64,12 @@ def _fmt(value) -> str:
     return str(value)
 
 
+def _markdown(rows: list[dict], columns) -> str:
+    lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+    lines += ["| " + " | ".join(_fmt(r[c]) for c in columns) + " |" for r in rows]
+    return "\n".join(lines) + "\n"
+
+
 def write_tables(rows: list[dict], out: Path) -> tuple[Path, Path]:
     out.mkdir(parents=True, exist_ok=True)
     csv_path, md_path = out / "comparison.csv", out / "comparison.md"
@@ -67,34 +77,68 @@ def write_tables(rows: list[dict], out: Path) -> tuple[Path, Path]:
         writer = csv.DictWriter(fh, fieldnames=COLUMNS)
         writer.writeheader()
         writer.writerows(rows)
-    lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
-    lines += ["| " + " | ".join(_fmt(r[c]) for c in COLUMNS) + " |" for r in rows]
-    md_path.write_text("\n".join(lines) + "\n")
+    md_path.write_text(_markdown(rows, COLUMNS))
     return csv_path, md_path
 
 
+REALISM_COLUMNS = ("robot", "estimator", "realism", "est_error_rms", "growth_vs_ideal",
+                   "est_error_max_after_0p5s", "sync_error_rms", "torque_peak",
+                   "torque_residual_rms_max", "stable")
+
+
+def realism_table(rows: list[dict]) -> str:
+    """Arm x estimator x preset: velocity error (RMS, worst after 0.5 s, and the RMS as a
+    multiple of the same estimator's under ``ideal`` when that ran), sync error, torque."""
+    ideal = {(r["robot"], r["estimator"]): r["est_error_rms"] for r in rows
+             if r["realism"] == "ideal"}
+    table = []
+    for r in sorted(rows, key=lambda r: (r["robot"], r["estimator"])):
+        base = ideal.get((r["robot"], r["estimator"]))
+        growth = (r["est_error_rms"] / base if base and r["est_error_rms"] is not None
+                  else None)
+        table.append({**r, "growth_vs_ideal": growth})
+    return _markdown(table, REALISM_COLUMNS)
+
+
 def compare(entries: list[tuple[str, str | None]], out: str | Path, duration: float | None = None,
-            rate_hz: float | None = None, kx_cap: bool = False, progress: bool = True) -> list[dict]:
-    """Run every arm with every estimator; write comparison.csv/.md and figures to ``out``."""
+            rate_hz: float | None = None, kx_cap: bool = False, progress: bool = True,
+            realism: tuple[str, ...] = ("ideal",), seed: int | None = None) -> list[dict]:
+    """Run every arm with every estimator under every realism preset; write comparison.csv/.md
+    (and realism.md when presets other than ideal ran) and figures to ``out``. Every setup is
+    resolved before the first run, so bad input stops it before any simulation."""
     from .plots import compare_figures
 
     out = Path(out)
-    rows, per_arm = [], {}
-    for master, slave in entries:
-        scenario = arm_scenario(master)
-        if rate_hz is not None:
-            scenario.values["control"]["rate_hz"] = float(rate_hz)
-        if kx_cap:
-            scenario.values["observer"]["kx_max"] = "rate"
-        label = master if slave is None else f"{master}->{slave}"
-        if progress:
-            print(f"[{label}] resolving (bounds from the model)...", file=sys.stderr, flush=True)
-        setup = resolve(scenario, slave_override=slave)
+    setups = []
+    for preset in realism:
+        for master, slave in entries:
+            scenario = arm_scenario(master).with_realism(preset, seed)
+            if rate_hz is not None:
+                scenario.values["control"]["rate_hz"] = float(rate_hz)
+            if kx_cap:
+                scenario.values["observer"]["kx_max"] = "rate"
+            label = master if slave is None else f"{master}->{slave}"
+            if progress:
+                print(f"[{label}, {preset}] resolving (bounds from the model)...", file=sys.stderr,
+                      flush=True)
+            setups.append((preset, label, resolve(scenario, slave_override=slave)))
+    rows, per_preset = [], {}
+    for preset, label, setup in setups:
         runs = {}
         for fb in FEEDBACKS:
             runs[fb] = simulate(setup, fb, duration=duration, progress=progress)
             rows.append(_row(label, runs[fb], setup.scenario["control"]["rate_hz"]))
-        per_arm[label] = runs
+        per_preset.setdefault(preset, {})[label] = runs
     write_tables(rows, out)
-    compare_figures(per_arm, rows, out)
+    if set(realism) != {"ideal"}:
+        (out / "realism.md").write_text(realism_table(rows))
+    for preset, per_arm in per_preset.items():
+        compare_figures(per_arm, [r for r in rows if r["realism"] == preset], out,
+                        suffix="" if preset == "ideal" else f"_{preset}")
     return rows
+
+
+def _residual(res: TeleopResult) -> float | None:
+    r = res.metrics.get("realism")
+    return None if r is None else max(r["master"]["torque_residual_rms_max"],
+                                      r["slave"]["torque_residual_rms_max"])

@@ -110,3 +110,29 @@ class TrueVelocity:
     @property
     def xh(self) -> np.ndarray:
         return self._xh
+
+
+class FrictionCompensated:
+    """A model-based estimator told of joint friction: it is given u + tau_f(xh), the friction
+    torque at its own last estimate, so that its model's f = M^-1(u + tau_f - C xh - g) includes
+    it. Everything else (r, sigma_hat, kx, ...) is the wrapped estimator's."""
+
+    def __init__(self, inner: VelocityEstimator, friction) -> None:
+        if friction.nv != inner.nv:
+            raise IiobsError(f"friction model has {friction.nv} joints, the estimator {inner.nv}")
+        self.inner, self.friction = inner, friction
+        self.name, self.nv = inner.name, inner.nv
+
+    def reset(self, y0, xh0=None, **kwargs) -> None:
+        self.inner.reset(y0, xh0, **kwargs)
+
+    def step(self, y, u, dt, x_true=None) -> np.ndarray:
+        return self.inner.step(y, u + self.friction.torque(self.inner.xh), dt, x_true)
+
+    @property
+    def xh(self) -> np.ndarray:
+        return self.inner.xh
+
+    def __getattr__(self, name: str):
+        # only reached for what this wrapper does not define: the wrapped estimator's extras
+        return getattr(self.inner, name)

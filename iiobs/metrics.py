@@ -85,7 +85,23 @@ def run_metrics(result: TeleopResult, settle: float = 0.5) -> dict:
     elif result.info["estimator_master"] != "state":
         metrics.update(est_error_max_after_0p5s=float(est[after].max()) if after.any() else None,
                        est_error_rms=_rms(est))
+    if result.info.get("realism_stats"):
+        metrics["realism"] = realism_metrics(result)
     return metrics
+
+
+def realism_metrics(result: TeleopResult) -> dict:
+    """Per side: the incoming channel's loss and hold statistics, the sensor's stale and
+    dropped samples, and the RMS torque model residual u_meas - RNEA_model(q, v, a) (N m)."""
+    realism = result.info["realism"]
+    out: dict = {"preset": realism["preset"], "seed": realism["seed"]}
+    for role, stats in result.info["realism_stats"].items():
+        residual = result.series[f"torque_residual_{role}"]
+        per_joint = np.sqrt(np.mean(residual**2, axis=0))
+        out[role] = {**{k: v for k, v in stats.items() if k != "friction"},
+                     "torque_residual_rms": per_joint.tolist(),
+                     "torque_residual_rms_max": float(per_joint.max())}
+    return out
 
 
 def compare_q1(a: TeleopResult, b: TeleopResult) -> float:

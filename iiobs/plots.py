@@ -132,17 +132,19 @@ def estimation_errors(runs: dict[str, TeleopResult], path: Path, title: str) -> 
 
 
 def compare_figures(per_arm: dict[str, dict[str, TeleopResult]], rows: list[dict],
-                    out: Path) -> list[Path]:
+                    out: Path, suffix: str = "") -> list[Path]:
     """Per arm: positions of the moving joint for the three runs, and estimation errors; and
-    an overview across arms (synchronisation and estimation RMS per estimator)."""
+    an overview across arms (synchronisation and estimation RMS per estimator). ``suffix`` ends
+    every file's stem (one realism preset's figures beside another's)."""
     paths = []
     for label, runs in per_arm.items():
         stem = label.replace("->", "_to_")
         first = runs["state"]
         joint = moving_joint(first)
-        paths.append(positions(runs, out / f"{stem}_positions.png", joint,
-                               f"{label}: joint {joint + 1}"))
-        paths.append(estimation_errors(runs, out / f"{stem}_estimation_error.png", label))
+        paths.append(positions(runs, out / f"{stem}_positions{suffix}.png", joint,
+                               f"{label}{suffix}: joint {joint + 1}"))
+        paths.append(estimation_errors(runs, out / f"{stem}_estimation_error{suffix}.png",
+                                       f"{label}{suffix}"))
     labels = list(per_arm)
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
     width = 0.27
@@ -161,6 +163,7 @@ def compare_figures(per_arm: dict[str, dict[str, TeleopResult]], rows: list[dict
         ax.grid(alpha=0.3, axis="y")
         ax.legend(fontsize=8)
     a2.set_yscale("log")
-    fig.suptitle("observer vs state feedback vs finite differences, default scenarios")
-    paths.append(_save(fig, out / "overview.png", dpi=110))
+    fig.suptitle("observer vs state feedback vs finite differences, default scenarios"
+                 + (f", realism {suffix.lstrip('_')}" if suffix else ""))
+    paths.append(_save(fig, out / f"overview{suffix}.png", dpi=110))
     return paths

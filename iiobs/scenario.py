@@ -12,10 +12,10 @@ import copy
 import math
 import sys
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -24,10 +24,13 @@ from .controller import PDGains, design_damping
 from .delay import ConstantDelay, DelayProfile, JitterDelay, SinusoidalDelay, TraceDelay
 from .environment import HumanForce, Wall
 from .errors import IiobsError
-from .estimators import FiniteDifference, TrueVelocity
+from .estimators import FiniteDifference, FrictionCompensated, TrueVelocity
 from .metrics import run_metrics
 from .observer import AugmentedIIObserver
+from .realism import PRESET_NAMES, Realism, perturbed_plant, realism_from_table, resolve_friction
 from .robot import Robot, load_robot
+from .schema import (BOOL, OPT_STR, POS, REQUIRED, STR, VEC3, is_num, num_or, num_vec_or,
+                     section, vec_or)
 from .teleop import Teleoperator, TeleopResult, require_same_nv
 
 if sys.version_info >= (3, 11):
@@ -38,112 +41,86 @@ else:  # pragma: no cover
 SCENARIO_DIR = Path(str(resources.files("iiobs.scenarios")))
 FEEDBACKS = ("state", "observer", "finite_difference")
 
-_num = (int, float)
-REQUIRED = object()  # a schema default: the key must be given
-
-
-def _is_num(v) -> bool:
-    return isinstance(v, _num) and not isinstance(v, bool) and math.isfinite(v)
-
-
-def _vec_or(*words: str) -> Callable[[Any], bool]:
-    return lambda v: v in words or (isinstance(v, list) and all(_is_num(x) for x in v))
-
-
-def _num_or(*words: str) -> Callable[[Any], bool]:
-    return lambda v: v in words or _is_num(v)
-
-
-def _num_vec_or(*words: str) -> Callable[[Any], bool]:
-    return lambda v: _num_or(*words)(v) or _vec_or()(v)
-
-
-_POS = lambda v: _is_num(v) and v > 0  # noqa: E731
-_BOOL = lambda v: isinstance(v, bool)  # noqa: E731
-_STR = lambda v: isinstance(v, str)  # noqa: E731
-_OPT_STR = lambda v: v is None or isinstance(v, str)  # noqa: E731
-_VEC3 = lambda v: isinstance(v, list) and len(v) == 3 and all(_is_num(x) for x in v)  # noqa: E731
-
 #: section -> key -> (default, validator, what it must be)
 SCHEMA: dict[str, dict[str, tuple]] = {
-    "": {"name": ("scenario", _STR, "a string"), "duration": (40.0, _POS, "a number > 0")},
+    "": {"name": ("scenario", STR, "a string"), "duration": (40.0, POS, "a number > 0")},
     "robots": {
-        "master": (REQUIRED, _STR, "a URDF path or robot name"),
-        "slave": (None, _OPT_STR, "a URDF path or robot name"),
-        "locked_joints": ([], lambda v: isinstance(v, list) and all(map(_STR, v)), "a list of joint names"),
-        "frame": (None, _OPT_STR, "a frame name"),
-        "gravity": (True, _BOOL, "true or false"),
+        "master": (REQUIRED, STR, "a URDF path or robot name"),
+        "slave": (None, OPT_STR, "a URDF path or robot name"),
+        "locked_joints": ([], lambda v: isinstance(v, list) and all(map(STR, v)), "a list of joint names"),
+        "frame": (None, OPT_STR, "a frame name"),
+        "gravity": (True, BOOL, "true or false"),
     },
     "initial": {
-        "q_master": ("reference", _vec_or("reference"), "'reference' or a list of numbers"),
-        "q_slave": ("reference", _vec_or("reference"), "'reference' or a list of numbers"),
-        "v_master": ("zero", _vec_or("zero"), "'zero' or a list of numbers"),
-        "v_slave": ("zero", _vec_or("zero"), "'zero' or a list of numbers"),
+        "q_master": ("reference", vec_or("reference"), "'reference' or a list of numbers"),
+        "q_slave": ("reference", vec_or("reference"), "'reference' or a list of numbers"),
+        "v_master": ("zero", vec_or("zero"), "'zero' or a list of numbers"),
+        "v_slave": ("zero", vec_or("zero"), "'zero' or a list of numbers"),
     },
     "control": {
-        "rate_hz": (1000.0, _POS, "a number > 0"),
-        "plant_dt": ("auto", _num_or("auto"), "'auto' or a number > 0"),
+        "rate_hz": (1000.0, POS, "a number > 0"),
+        "plant_dt": ("auto", num_or("auto"), "'auto' or a number > 0"),
         "integrator": ("rk4", lambda v: v in ("rk4", "semi_implicit_euler"),
                        "'rk4' or 'semi_implicit_euler'"),
-        "p": (100.0, _num_vec_or("inertia"), "a number, a list, or 'inertia'"),
-        "bandwidth": (10.0, _POS, "a number > 0 (rad/s)"),
-        "k_master": ("eq14", _num_vec_or("eq14"), "a number, a list, or 'eq14'"),
-        "k_slave": ("eq14", _num_vec_or("eq14"), "a number, a list, or 'eq14'"),
-        "omega_master": (50.0, _POS, "a number > 0"),
-        "omega_slave": (50.0, _POS, "a number > 0"),
-        "alpha_master": (4.0, lambda v: _is_num(v) and v > 1, "a number > 1"),
-        "alpha_slave": (4.0, lambda v: _is_num(v) and v > 1, "a number > 1"),
+        "p": (100.0, num_vec_or("inertia"), "a number, a list, or 'inertia'"),
+        "bandwidth": (10.0, POS, "a number > 0 (rad/s)"),
+        "k_master": ("eq14", num_vec_or("eq14"), "a number, a list, or 'eq14'"),
+        "k_slave": ("eq14", num_vec_or("eq14"), "a number, a list, or 'eq14'"),
+        "omega_master": (50.0, POS, "a number > 0"),
+        "omega_slave": (50.0, POS, "a number > 0"),
+        "alpha_master": (4.0, lambda v: is_num(v) and v > 1, "a number > 1"),
+        "alpha_slave": (4.0, lambda v: is_num(v) and v > 1, "a number > 1"),
         "log_every": (1, lambda v: isinstance(v, int) and v >= 1, "an integer >= 1"),
     },
     "observer": {
         "bounds": ("estimate", lambda v: v == "estimate" or isinstance(v, dict), "'estimate' or {lam1, lam2, c}"),
-        "margin": (0.05, lambda v: _is_num(v) and 0 <= v < 1, "a fraction in [0, 1)"),
-        "cr": (1.0, _POS, "a number > 0"),
-        "kr": (5.0, _POS, "a number > 0"),
-        "eps": (0.1, lambda v: _is_num(v) and 0 < v < 1, "a number in (0, 1)"),
-        "r0": (2.0, _POS, "a number > 0"),
-        "xh0_master": ("zero", _vec_or("zero"), "'zero' or a list of numbers"),
-        "xh0_slave": ("zero", _vec_or("zero"), "'zero' or a list of numbers"),
-        "kx_max": ("none", _num_or("none", "rate"), "'none', 'rate' or a number > 0"),
-        "measure_interaction": (True, _BOOL, "true or false"),
-        "fd_cutoff_hz": (50.0, _POS, "a number > 0"),
+        "margin": (0.05, lambda v: is_num(v) and 0 <= v < 1, "a fraction in [0, 1)"),
+        "cr": (1.0, POS, "a number > 0"),
+        "kr": (5.0, POS, "a number > 0"),
+        "eps": (0.1, lambda v: is_num(v) and 0 < v < 1, "a number in (0, 1)"),
+        "r0": (2.0, POS, "a number > 0"),
+        "xh0_master": ("zero", vec_or("zero"), "'zero' or a list of numbers"),
+        "xh0_slave": ("zero", vec_or("zero"), "'zero' or a list of numbers"),
+        "kx_max": ("none", num_or("none", "rate"), "'none', 'rate' or a number > 0"),
+        "measure_interaction": (True, BOOL, "true or false"),
+        "fd_cutoff_hz": (50.0, POS, "a number > 0"),
     },
     "delay.master": {},
     "delay.slave": {},
     "human": {
-        "enabled": (True, _BOOL, "true or false"),
-        "axis": ("auto", lambda v: v == "auto" or _VEC3(v), "'auto' or a 3-vector"),
-        "amplitude": ("auto", _num_or("auto"), "'auto' or a number (N)"),
-        "offset": ("auto", _num_or("auto"), "'auto' or a number (N)"),
-        "frequency_hz": (1.0 / 40.0, _POS, "a number > 0"),
-        "acceleration": (0.8, _POS, "a number > 0 (m/s^2, for amplitude = 'auto')"),
+        "enabled": (True, BOOL, "true or false"),
+        "axis": ("auto", lambda v: v == "auto" or VEC3(v), "'auto' or a 3-vector"),
+        "amplitude": ("auto", num_or("auto"), "'auto' or a number (N)"),
+        "offset": ("auto", num_or("auto"), "'auto' or a number (N)"),
+        "frequency_hz": (1.0 / 40.0, POS, "a number > 0"),
+        "acceleration": (0.8, POS, "a number > 0 (m/s^2, for amplitude = 'auto')"),
     },
     "wall": {
-        "enabled": (True, _BOOL, "true or false"),
-        "point": ("auto", lambda v: v == "auto" or _VEC3(v), "'auto' or a 3-vector"),
-        "normal": ("human", lambda v: v == "human" or _VEC3(v), "'human' or a 3-vector"),
-        "offset": (0.05, lambda v: _is_num(v), "a number (m beyond the slave's start)"),
-        "stiffness": (1000.0, lambda v: _is_num(v) and v >= 0, "a number >= 0 (N/m)"),
-        "damping": (100.0, lambda v: _is_num(v) and v >= 0, "a number >= 0 (N s/m)"),
+        "enabled": (True, BOOL, "true or false"),
+        "point": ("auto", lambda v: v == "auto" or VEC3(v), "'auto' or a 3-vector"),
+        "normal": ("human", lambda v: v == "human" or VEC3(v), "'human' or a 3-vector"),
+        "offset": (0.05, lambda v: is_num(v), "a number (m beyond the slave's start)"),
+        "stiffness": (1000.0, lambda v: is_num(v) and v >= 0, "a number >= 0 (N/m)"),
+        "damping": (100.0, lambda v: is_num(v) and v >= 0, "a number >= 0 (N s/m)"),
     },
 }
 
 DELAY_SCHEMA: dict[str, dict[str, tuple]] = {
-    "constant": {"delay": (0.0, lambda v: _is_num(v) and v >= 0, "a number >= 0 (s)")},
+    "constant": {"delay": (0.0, lambda v: is_num(v) and v >= 0, "a number >= 0 (s)")},
     "sinusoidal": {
-        "mean": (REQUIRED, lambda v: _is_num(v) and v >= 0, "a number >= 0 (s)"),
-        "amplitude": (REQUIRED, lambda v: _is_num(v) and v >= 0, "a number >= 0 (s)"),
-        "frequency_hz": (0.5, lambda v: _is_num(v) and v >= 0, "a number >= 0"),
-        "phase": (0.0, _is_num, "a number (rad)"),
+        "mean": (REQUIRED, lambda v: is_num(v) and v >= 0, "a number >= 0 (s)"),
+        "amplitude": (REQUIRED, lambda v: is_num(v) and v >= 0, "a number >= 0 (s)"),
+        "frequency_hz": (0.5, lambda v: is_num(v) and v >= 0, "a number >= 0"),
+        "phase": (0.0, is_num, "a number (rad)"),
     },
     "jitter": {
-        "mean": (REQUIRED, lambda v: _is_num(v) and v >= 0, "a number >= 0 (s)"),
-        "amplitude": (REQUIRED, lambda v: _is_num(v) and v >= 0, "a number >= 0 (s)"),
-        "bandwidth_hz": (2.0, _POS, "a number > 0"),
+        "mean": (REQUIRED, lambda v: is_num(v) and v >= 0, "a number >= 0 (s)"),
+        "amplitude": (REQUIRED, lambda v: is_num(v) and v >= 0, "a number >= 0 (s)"),
+        "bandwidth_hz": (2.0, POS, "a number > 0"),
         "components": (6, lambda v: isinstance(v, int) and v >= 1, "an integer >= 1"),
         "seed": (0, lambda v: isinstance(v, int), "an integer"),
     },
-    "trace": {"file": (REQUIRED, _STR, "a CSV file of (time, delay)")},
+    "trace": {"file": (REQUIRED, STR, "a CSV file of (time, delay)")},
 }
 
 
@@ -153,6 +130,9 @@ class Scenario:
 
     values: dict[str, dict[str, Any]]
     source: str
+    realism: Realism = field(default_factory=Realism)
+    #: the [realism] table as given, so that a preset or seed can be changed over it
+    realism_table: dict = field(default_factory=dict)
 
     def __getitem__(self, section: str) -> dict[str, Any]:
         return self.values[section]
@@ -161,21 +141,14 @@ class Scenario:
     def name(self) -> str:
         return self.values[""]["name"]
 
-
-def _section(table: dict, schema: dict, where: str, source: str) -> dict:
-    unknown = sorted(set(table) - set(schema))
-    if unknown:
-        raise IiobsError(f"{source}: unknown key '{unknown[0]}' in [{where}] "
-                         f"(allowed: {', '.join(schema)})")
-    out = {}
-    for key, (default, ok, what) in schema.items():
-        if key not in table and default is REQUIRED:
-            raise IiobsError(f"{source}: [{where}] needs '{key}' ({what})")
-        value = table.get(key, default)
-        if key in table and not ok(value):
-            raise IiobsError(f"{source}: [{where}] {key} = {value!r} must be {what}")
-        out[key] = copy.deepcopy(value)
-    return out
+    def with_realism(self, preset: str | None = None, seed: int | None = None) -> "Scenario":
+        """The same scenario under another realism preset (its own [realism] keys still
+        override the preset's values) or seed."""
+        table = dict(self.realism_table)
+        if seed is not None:
+            table["seed"] = seed
+        realism = realism_from_table(table, self.source, preset=preset)
+        return replace(self, values=copy.deepcopy(self.values), realism=realism)
 
 
 def parse_scenario(data: dict, source: str) -> Scenario:
@@ -183,14 +156,15 @@ def parse_scenario(data: dict, source: str) -> Scenario:
     sections = {k: v for k, v in data.items() if isinstance(v, dict)}
     top = {k: v for k, v in data.items() if not isinstance(v, dict)}
     delays = sections.pop("delay", {})
+    realism_table = sections.pop("realism", {})
     known = set(SCHEMA) - {"", "delay.master", "delay.slave"}
     for key in sections:
         if key not in known:
             raise IiobsError(f"{source}: unknown section [{key}] (allowed: "
-                             f"{', '.join(sorted(known | {'delay'}))})")
-    values = {"": _section(top, SCHEMA[""], "top level", source)}
+                             f"{', '.join(sorted(known | {'delay', 'realism'}))})")
+    values = {"": section(top, SCHEMA[""], "top level", source)}
     for name in known:
-        values[name] = _section(sections.get(name, {}), SCHEMA[name], name, source)
+        values[name] = section(sections.get(name, {}), SCHEMA[name], name, source)
     if not isinstance(delays, dict) or set(delays) - {"master", "slave"}:
         raise IiobsError(f"{source}: [delay] takes only [delay.master] and [delay.slave]")
     for side in ("master", "slave"):
@@ -199,9 +173,10 @@ def parse_scenario(data: dict, source: str) -> Scenario:
         if kind not in DELAY_SCHEMA:
             raise IiobsError(f"{source}: [delay.{side}] kind must be one of "
                              f"{', '.join(DELAY_SCHEMA)}, got {kind!r}")
-        values[f"delay.{side}"] = {"kind": kind, **_section(table, DELAY_SCHEMA[kind],
+        values[f"delay.{side}"] = {"kind": kind, **section(table, DELAY_SCHEMA[kind],
                                                             f"delay.{side}", source)}
-    return Scenario(values, source)
+    realism = realism_from_table(realism_table, source)
+    return Scenario(values, source, realism, copy.deepcopy(realism_table))
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -294,6 +269,29 @@ class Setup:
     q0_slave: np.ndarray
     v0_master: np.ndarray
     v0_slave: np.ndarray
+    realism: Realism = field(default_factory=Realism)
+
+
+def _check_realism(realism: Realism, robots: dict[str, Robot], source: str) -> None:
+    """Draw the plants and size the friction models once, so that a bad payload frame or a
+    friction list of the wrong size is refused before anything runs."""
+    if realism.is_ideal:
+        return
+    for role, robot in robots.items():
+        try:
+            perturbed_plant(robot, realism.plant, np.random.default_rng(realism.seed))
+            resolve_friction(realism.friction, robot, f"[realism.friction] {role}")
+            model_friction(realism, robot, f"[realism.model_friction] {role}")
+        except IiobsError as exc:
+            raise IiobsError(f"{source}: {exc}") from None
+
+
+def model_friction(realism: Realism, robot: Robot, who: str):
+    """The friction model the estimators of ``robot`` are told of (None: none)."""
+    spec = realism.model_friction
+    if spec is None:
+        return None
+    return resolve_friction(realism.friction if spec == "plant" else spec, robot, who)
 
 
 def resolve(scenario: Scenario, slave_override: str | None = None) -> Setup:
@@ -386,8 +384,9 @@ def resolve(scenario: Scenario, slave_override: str | None = None) -> Setup:
         else:
             point = np.asarray(wa["point"], float)
         wall = Wall(tuple(point), tuple(normal), wa["stiffness"], wa["damping"], rob["frame"])
+    _check_realism(sc.realism, {"master": master, "slave": slave}, src)
     return Setup(sc, master, slave, bounds_of(master), bounds_of(slave), gains, dm, ds,
-                 human, wall, q0m, q0s, v0m, v0s)
+                 human, wall, q0m, q0s, v0m, v0s, sc.realism)
 
 
 def _estimator(kind: str, robot: Robot, bounds: Bounds, setup: Setup, side: str):
@@ -411,6 +410,9 @@ def _estimator(kind: str, robot: Robot, bounds: Bounds, setup: Setup, side: str)
         kx_max = ctl["rate_hz"]
     obs = AugmentedIIObserver(robot, bounds, cr=ob["cr"], kr=ob["kr"], eps=ob["eps"],
                               alpha=ctl[f"alpha_{side}"], k=float(k), kx_max=kx_max)
+    friction = model_friction(setup.realism, robot, f"{side} {robot.name}")
+    if friction is not None:
+        obs = FrictionCompensated(obs, friction)
     xh0 = _vector(ob[f"xh0_{side}"], np.zeros(robot.nv), f"observer xh0_{side}", robot.nv)
     return obs, {"xh0": xh0, "r0": ob["r0"]}
 
@@ -423,7 +425,8 @@ def simulate(setup: Setup, feedback: str, duration: float | None = None,
     est_s, init_s = _estimator(feedback, setup.slave, setup.bounds_slave, setup, "slave")
     tele = Teleoperator(setup.master, setup.slave, est_m, est_s, setup.gains, setup.delay_master,
                         setup.delay_slave, setup.human, setup.wall,
-                        measure_interaction=sc["observer"]["measure_interaction"])
+                        measure_interaction=sc["observer"]["measure_interaction"],
+                        realism=setup.realism)
     if not tele.gain_check.satisfied:
         warnings.warn(f"{sc.name}: gains violate Eq. 14 ({tele.gain_check.describe()}); "
                       "stability is not guaranteed", stacklevel=2)

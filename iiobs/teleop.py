@@ -5,6 +5,11 @@ The true plants (Eq. 1) are integrated with fixed-step RK4 at ``plant_dt``; the 
 channels and controllers run every ``control_dt`` with the torque held in between (zero-order
 hold). Interaction forces are evaluated at the plant rate; what the observers see of them
 (``measure_interaction``) is their value at the control instant, as a force sensor gives it.
+
+With a :class:`~iiobs.realism.Realism` that is not ideal, the plants are perturbed copies of the
+models (inertias, payload) with joint friction, the estimators and controllers see positions
+and torques through :class:`~iiobs.realism.JointSensor`, and the channels lose and reorder
+packets; the ideal case runs the code of the ideal simulation unchanged.
 """
 
 from __future__ import annotations
@@ -24,6 +29,8 @@ from .delay import ConstantDelay, DelayChannel, DelayProfile
 from .environment import HumanForce, Wall
 from .errors import IiobsError
 from .estimators import VelocityEstimator, check_vector
+from .friction import FrictionModel
+from .realism import JointSensor, PacketChannel, Realism, perturbed_plant, resolve_friction
 from .robot import Robot
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -42,19 +49,38 @@ def require_same_nv(master: Robot, slave: Robot) -> None:
         )
 
 
+#: Random streams of a seed: one per perturbed plant, sensor and channel.
+_STREAMS = {"plant_master": 0, "plant_slave": 1, "sensor_master": 2, "sensor_slave": 3,
+            "channel_master": 4, "channel_slave": 5}
+
+
+def _rng(seed: int, stream: str) -> np.random.Generator:
+    return np.random.default_rng([seed, _STREAMS[stream]])
+
+
 class _Side:
-    """One robot's true plant, its interaction force and its controller state."""
+    """One robot's true plant, its interaction force and its controller state. ``robot`` is the
+    model the controller (and estimator) use, ``plant`` the one simulated (the same object in
+    the ideal case)."""
 
     def __init__(self, robot: Robot, estimator: VelocityEstimator, k: np.ndarray,
-                 frame: str | None) -> None:
+                 frame: str | None, plant: Robot | None = None,
+                 friction: FrictionModel | None = None) -> None:
         self.robot = robot
-        self.model, self.data = robot.model, robot.data
+        self.plant = plant or robot
+        self.model, self.data = self.plant.model, self.plant.data
         self.frame_id = robot.frame_index if frame is None else robot.frame_id(frame)
         self.estimator = estimator
+        self.friction = friction
+        self.sensor: JointSensor | None = None
         self.k = k
         self.nv = robot.nv
         self.tau = np.zeros(self.nv)
         self.force = np.zeros(3)
+        #: What the estimator is given: the position reading and the measured torque.
+        self.y = np.zeros(self.nv)
+        self.u_meas = np.zeros(self.nv)
+        self.interaction = np.zeros(self.nv)
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         """3 x nv linear Jacobian of the interaction frame; also updates its placement."""
@@ -110,7 +136,9 @@ class Teleoperator:
     finite differences, or state feedback). ``delay_master`` delays the master's positions on
     their way to the slave (d_m), ``delay_slave`` the slave's to the master (d_s).
     ``measure_interaction``: the observers' u includes the human and wall torques (the paper
-    assumes them measured); False leaves them out, to see what that costs.
+    assumes them measured); False leaves them out, to see what that costs. ``realism``: sensors,
+    plant errors, friction and lossy channels (None or an ideal one: none of them), with its
+    seed drawing the plants here and the noise at each :meth:`simulate`.
     """
 
     def __init__(
@@ -126,6 +154,7 @@ class Teleoperator:
         wall: Wall | None = None,
         measure_interaction: bool = True,
         gravity_compensation: bool = True,
+        realism: Realism | None = None,
     ) -> None:
         require_same_nv(master, slave)
         for role, est, robot in (("master", estimator_master, master),
@@ -140,8 +169,19 @@ class Teleoperator:
         self.human, self.wall = human, wall
         self.measure_interaction = measure_interaction
         self.gravity_compensation = gravity_compensation
-        self.master = _Side(master, estimator_master, k_m, human.frame if human else None)
-        self.slave = _Side(slave, estimator_slave, k_s, wall.frame if wall else None)
+        self.realism = realism if realism is not None and not realism.is_ideal else None
+        plants, frictions = {}, {}
+        for role, robot in (("master", master), ("slave", slave)):
+            plants[role], frictions[role] = None, None
+            if self.realism is not None:
+                plants[role] = perturbed_plant(robot, self.realism.plant,
+                                               _rng(self.realism.seed, f"plant_{role}"))
+                frictions[role] = resolve_friction(self.realism.friction, robot,
+                                                   f"{role} {robot.name}")
+        self.master = _Side(master, estimator_master, k_m, human.frame if human else None,
+                            plants["master"], frictions["master"])
+        self.slave = _Side(slave, estimator_slave, k_s, wall.frame if wall else None,
+                           plants["slave"], frictions["slave"])
         self._no_torque = np.zeros(self.nv)
         self._no_torque.flags.writeable = False
         self.gain_check: GainCheck = check_gains(
@@ -169,8 +209,10 @@ class Teleoperator:
         when the caller already has it."""
         if interaction is None:
             interaction = self._interaction(side, t, q, v)
-        return pin.aba(side.model, side.data, side.robot.configuration(q), v,
-                       side.tau + interaction)
+        tau = side.tau + interaction
+        if side.friction is not None:
+            tau += side.friction.torque(v)
+        return pin.aba(side.model, side.data, side.robot.configuration(q), v, tau)
 
     # Both integrators take the interaction torque at (t, q, v), which the control instant has
     # just computed, for their first evaluation.
@@ -198,6 +240,24 @@ class Teleoperator:
         return q, v
 
     INTEGRATORS = ("rk4", "semi_implicit_euler")
+
+    # ---- what the estimators see ------------------------------------------------------
+    @staticmethod
+    def _estimate(side: _Side, t: float, q: np.ndarray, v: np.ndarray, u: np.ndarray,
+                  control_dt: float) -> None:
+        """One estimator sample at control time t: exact (q, u) without a sensor, else the
+        sensor's reading, skipped when the sample is dropped."""
+        if side.sensor is None:
+            side.estimator.step(q, u, control_dt, x_true=v)
+            return
+        dt = side.sensor.read(t, q, v)
+        if dt is not None:
+            side.estimator.step(side.sensor.y, u, dt, x_true=v)
+
+    def _channel(self, profile: DelayProfile, initial: np.ndarray, stream: str):
+        if self.realism is None or self.realism.channel.is_ideal:
+            return DelayChannel(profile, initial)
+        return PacketChannel(profile, initial, self.realism.channel, _rng(self.realism.seed, stream))
 
     # ---- simulation --------------------------------------------------------------------
     def simulate(
@@ -245,13 +305,20 @@ class Teleoperator:
         qs = check_vector("q0_slave", s.robot.q_reference if q0_slave is None else q0_slave, n).copy()
         vm = check_vector("v0_master", np.zeros(n) if v0_master is None else v0_master, n).copy()
         vs = check_vector("v0_slave", np.zeros(n) if v0_slave is None else v0_slave, n).copy()
-        m.estimator.reset(qm, **(init_master or {}))
-        s.estimator.reset(qs, **(init_slave or {}))
-        ch_m = DelayChannel(self.delay_master, qm)  # master -> slave, d_m
-        ch_s = DelayChannel(self.delay_slave, qs)  # slave -> master, d_s
+        sensor_spec = None
+        if self.realism is not None and not self.realism.sensor.is_ideal:
+            sensor_spec = self.realism.sensor
+        for side, role, q, v in ((m, "master", qm, vm), (s, "slave", qs, vs)):
+            side.sensor = None if sensor_spec is None else JointSensor(
+                sensor_spec, n, control_dt, _rng(self.realism.seed, f"sensor_{role}"))
+            side.y = q if side.sensor is None else side.sensor.start(q, v)
+        m.estimator.reset(m.y, **(init_master or {}))
+        s.estimator.reset(s.y, **(init_slave or {}))
+        ch_m = self._channel(self.delay_master, m.y, "channel_master")  # master -> slave, d_m
+        ch_s = self._channel(self.delay_slave, s.y, "channel_slave")  # slave -> master, d_s
         steps = int(round(duration / control_dt))
         n_log = steps // log_every + 1
-        log = _Log(n_log, n)
+        log = _Log(n_log, n, residual=self.realism is not None)
         u_m, u_s = np.zeros(n), np.zeros(n)
         diverged = None
         wall_start = time.perf_counter()
@@ -261,24 +328,30 @@ class Teleoperator:
             t = k * control_dt
             if k > 0:
                 try:
-                    m.estimator.step(qm, u_m, control_dt, x_true=vm)
-                    s.estimator.step(qs, u_s, control_dt, x_true=vs)
+                    self._estimate(m, t, qm, vm, m.u_meas, control_dt)
+                    self._estimate(s, t, qs, vs, s.u_meas, control_dt)
                 except IiobsError as exc:
                     diverged = f"t = {t:.4f} s: {exc}"
                     break
-            ch_m.send(t, qm)
-            ch_s.send(t, qs)
+            ym = qm if m.sensor is None else m.sensor.y
+            ys = qs if s.sensor is None else s.sensor.y
+            m.y, s.y = ym, ys
+            ch_m.send(t, ym)
+            ch_s.send(t, ys)
             q_sd = ch_s.receive(t)
             q_md = ch_m.receive(t)
-            gm = m.robot.gravity(qm) if self.gravity_compensation else 0.0
-            gs = s.robot.gravity(qs) if self.gravity_compensation else 0.0
-            pd_torque(m.tau, qm, m.estimator.xh, q_sd, self.p, m.k, gm)
-            pd_torque(s.tau, qs, s.estimator.xh, q_md, self.p, s.k, gs)
+            gm = m.robot.gravity(ym) if self.gravity_compensation else 0.0
+            gs = s.robot.gravity(ys) if self.gravity_compensation else 0.0
+            pd_torque(m.tau, ym, m.estimator.xh, q_sd, self.p, m.k, gm)
+            pd_torque(s.tau, ys, s.estimator.xh, q_md, self.p, s.k, gs)
             tau_h = self._interaction(m, t, qm, vm)
             tau_e = self._interaction(s, t, qs, vs)
+            m.interaction, s.interaction = tau_h, tau_e
             contact = self.wall is not None and self.wall.penetration(s.position()) > 0.0
             np.add(m.tau, tau_h if self.measure_interaction else 0.0, out=u_m)
             np.add(s.tau, tau_e if self.measure_interaction else 0.0, out=u_s)
+            m.u_meas = u_m if m.sensor is None else m.sensor.torque(u_m)
+            s.u_meas = u_s if s.sensor is None else s.sensor.torque(u_s)
             if k % log_every == 0:
                 log.record(self, t, qm, qs, vm, vs, contact, ch_m.last_delay, ch_s.last_delay)
             if k == steps:
@@ -307,7 +380,14 @@ class Teleoperator:
             "gain_condition": self.gain_check.as_dict(),
             "dbar_master": self.delay_master.dbar, "dbar_slave": self.delay_slave.dbar,
             "measure_interaction": self.measure_interaction,
+            "realism": None if self.realism is None else self.realism.as_dict(),
         }
+        if self.realism is not None:
+            info["realism_stats"] = {
+                role: {"sensor": side.sensor.stats() if side.sensor is not None else None,
+                       "channel_in": ch.stats() if isinstance(ch, PacketChannel) else None,
+                       "friction": side.friction.as_dict() if side.friction else None}
+                for role, side, ch in (("master", m, ch_s), ("slave", s, ch_m))}
         return TeleopResult(t_arr, series, info, diverged=diverged)
 
 
@@ -329,13 +409,16 @@ class _Log:
     """Preallocated time series, filled in place (no per-step allocation of containers)."""
 
     VECTORS = ("q_master", "q_slave", "qd_master", "qd_slave", "xh_master", "xh_slave",
-               "tau_master", "tau_slave")
+               "tau_master", "tau_slave", "y_master", "y_slave", "u_master", "u_slave")
     SCALARS = ("contact", "delay_master", "delay_slave", "r_master", "r_slave",
                "sigma_hat_master", "sigma_hat_slave", "kx_master", "kx_slave", "ks_master", "ks_slave",
                "Vo", "V1")
 
-    def __init__(self, size: int, nv: int) -> None:
+    def __init__(self, size: int, nv: int, residual: bool = False) -> None:
         self.i = 0
+        #: also log the torque model residual u_meas - RNEA_model(q, v, a_plant): what a user
+        #: of a real arm measures of the model's error (costs one ABA and one RNEA per side)
+        self.residual = residual
         self.t = np.zeros(size)
         self.data = {name: np.zeros((size, nv)) for name in self.VECTORS}
         self.data.update({name: np.zeros(size) for name in self.SCALARS})
@@ -343,6 +426,9 @@ class _Log:
         self.data["force_wall"] = np.zeros((size, 3))
         self.data["ee_slave"] = np.zeros((size, 3))
         self.data["ee_master"] = np.zeros((size, 3))
+        if residual:
+            self.data["torque_residual_master"] = np.zeros((size, nv))
+            self.data["torque_residual_slave"] = np.zeros((size, nv))
 
     def record(self, tele: Teleoperator, t, qm, qs, vm, vs, contact, dm, ds) -> None:
         i, d = self.i, self.data
@@ -352,6 +438,8 @@ class _Log:
         d["qd_master"][i], d["qd_slave"][i] = vm, vs
         d["xh_master"][i], d["xh_slave"][i] = m.estimator.xh, s.estimator.xh
         d["tau_master"][i], d["tau_slave"][i] = m.tau, s.tau
+        d["y_master"][i], d["y_slave"][i] = m.y, s.y
+        d["u_master"][i], d["u_slave"][i] = m.u_meas, s.u_meas
         d["force_human"][i], d["force_wall"][i] = m.force, s.force
         d["ee_master"][i] = m.position() if tele.human is not None else m.place(qm)
         d["ee_slave"][i] = s.position() if tele.wall is not None else s.place(qs)
@@ -360,7 +448,13 @@ class _Log:
         vo, kinetic = 0.0, 0.0
         for side, q, v, tag in ((m, qm, vm, "master"), (s, qs, vs, "slave")):
             est = side.estimator
-            M = side.robot.mass_matrix(q)
+            M = side.plant.mass_matrix(q)
+            if self.residual:
+                applied = side.tau + side.interaction
+                if side.friction is not None:
+                    applied += side.friction.torque(v)
+                a = side.plant.forward_dynamics(q, v, applied)
+                d[f"torque_residual_{tag}"][i] = side.u_meas - side.robot.inverse_dynamics(q, v, a)
             kinetic += 0.5 * float(v @ M @ v)
             d[f"r_{tag}"][i] = getattr(est, "r", math.nan)
             d[f"sigma_hat_{tag}"][i] = getattr(est, "sigma_hat", math.nan)

@@ -1,0 +1,65 @@
+"""The hand-written TOML schema machinery shared by scenarios and their [realism] section.
+
+A schema maps each key to ``(default, validator, what it must be)``; :func:`section` checks a
+table against it and fills the defaults, naming the file, table and key at fault.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from typing import Any, Callable
+
+from .errors import IiobsError
+
+REQUIRED = object()  # a schema default: the key must be given
+_num = (int, float)
+
+
+def is_num(v) -> bool:
+    return isinstance(v, _num) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def vec_or(*words: str) -> Callable[[Any], bool]:
+    return lambda v: v in words or (isinstance(v, list) and all(is_num(x) for x in v))
+
+
+def num_or(*words: str) -> Callable[[Any], bool]:
+    return lambda v: v in words or is_num(v)
+
+
+def num_vec_or(*words: str) -> Callable[[Any], bool]:
+    return lambda v: num_or(*words)(v) or vec_or()(v)
+
+
+def nonneg_num_or_vec(v) -> bool:
+    return (is_num(v) and v >= 0) or (isinstance(v, list) and len(v) > 0
+                                      and all(is_num(x) and x >= 0 for x in v))
+
+
+POS = lambda v: is_num(v) and v > 0  # noqa: E731
+NONNEG = lambda v: is_num(v) and v >= 0  # noqa: E731
+PROBABILITY = lambda v: is_num(v) and 0 <= v < 1  # noqa: E731
+BOOL = lambda v: isinstance(v, bool)  # noqa: E731
+STR = lambda v: isinstance(v, str)  # noqa: E731
+OPT_STR = lambda v: v is None or isinstance(v, str)  # noqa: E731
+VEC3 = lambda v: isinstance(v, list) and len(v) == 3 and all(is_num(x) for x in v)  # noqa: E731
+
+
+def section(table: dict, schema: dict, where: str, source: str) -> dict:
+    """``table`` checked against ``schema``, defaults filled in (deep copies)."""
+    if not isinstance(table, dict):
+        raise IiobsError(f"{source}: [{where}] must be a table")
+    unknown = sorted(set(table) - set(schema))
+    if unknown:
+        raise IiobsError(f"{source}: unknown key '{unknown[0]}' in [{where}] "
+                         f"(allowed: {', '.join(schema)})")
+    out = {}
+    for key, (default, ok, what) in schema.items():
+        if key not in table and default is REQUIRED:
+            raise IiobsError(f"{source}: [{where}] needs '{key}' ({what})")
+        value = table.get(key, default)
+        if key in table and not ok(value):
+            raise IiobsError(f"{source}: [{where}] {key} = {value!r} must be {what}")
+        out[key] = copy.deepcopy(value)
+    return out
