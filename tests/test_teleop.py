@@ -184,7 +184,7 @@ def test_compare_two_arms_writes_the_table(tmp_path):
     header = (tmp_path / "comparison.csv").read_text().splitlines()[0].split(",")
     assert header == list(COLUMNS)
     md = (tmp_path / "comparison.md").read_text()
-    assert md.count("\n") == 2 + 6 and "| ur5 | 6 | observer |" in md
+    assert md.count("\n") == 2 + 6 and "| ur5 | 6 | ideal | observer |" in md
     for name in ("planar_2dof_positions.png", "ur5_estimation_error.png", "overview.png"):
         assert (tmp_path / name).stat().st_size > 0
     by = {(r["robot"], r["estimator"]): r for r in rows}
