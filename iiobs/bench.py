@@ -107,6 +107,29 @@ def teleop_step_us(name: str, locked, seconds: float) -> tuple[float, float, flo
     return out[0], out[1], out[2]
 
 
+def realism_costs(seconds: float) -> list[dict]:
+    """Wall time per 1 kHz control step (observer feedback) under each realism preset, with
+    logging every 100 steps and at every step (where the torque-residual log costs an ABA and
+    an RNEA per side), and its ratio to the ideal step of the same logging."""
+    from .realism import PRESET_NAMES
+
+    rows = []
+    for label, make in (("paper (planar_2dof)", paper_scenario),
+                        ("panda (7 DOF)", lambda: arm_scenario("panda"))):
+        for log_every in (100, 1):
+            ideal = None
+            for preset in PRESET_NAMES:
+                sc = make().with_realism(preset)
+                sc.values["control"]["log_every"] = log_every
+                setup = resolve(sc)
+                us = float(np.median([simulate(setup, "observer", duration=seconds)
+                                      .info["wall_clock_s"] for _ in range(3)])) / seconds * 1e3
+                ideal = us if preset == "ideal" else ideal
+                rows.append({"scenario": label, "log_every": log_every, "realism": preset,
+                             "step_us": us, "ratio": us / ideal})
+    return rows
+
+
 def bounds_times(names) -> list[dict]:
     rows = []
     for name, locked in names:
@@ -288,9 +311,11 @@ def run(out: Path, quick: bool = False) -> str:
                            ("talos_arm", [])] + [(f"chain_{n}", []) for n in (2, 5, 10, 20)])
     print("real-time factors...", file=sys.stderr, flush=True)
     rtf = realtime_factors(2.0 if quick else 10.0)
+    print("realism layer...", file=sys.stderr, flush=True)
+    real = realism_costs(0.5 if quick else 3.0)
     print("memory of a long run...", file=sys.stderr, flush=True)
     mem = memory(60.0 if quick else 600.0, 10)
-    text = report(rows, btimes, rtf, mem, cpp_note)
+    text = report(rows, btimes, rtf, mem, cpp_note, real)
     out.mkdir(parents=True, exist_ok=True)
     (out / "RESULTS.md").write_text(text)
     _plot(rows, out / "cost_vs_n.png")
@@ -301,7 +326,7 @@ def _f(x, fmt="{:.2f}") -> str:
     return "n/a" if x is None else fmt.format(x)
 
 
-def report(rows, btimes, rtf, mem, cpp_note) -> str:
+def report(rows, btimes, rtf, mem, cpp_note, real) -> str:
     cpu = platform.processor() or platform.machine()
     try:
         model = next(line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
@@ -350,6 +375,15 @@ def report(rows, btimes, rtf, mem, cpp_note) -> str:
               "|---|---|---|---|"]
     lines += [f"| {r['scenario']} | {r['plant_dt'] * 1e3:.2f} | {r['integrator']} | "
               f"{r['realtime_factor']:.1f} |" for r in rtf]
+    lines += ["", "## Cost of the realism layer (observer feedback, RK4 plant at 0.5 ms)", "",
+              "Sensors (noise, quantization, jitter, stale and dropped samples, torque errors), "
+              "perturbed plants with friction, and packet channels, against the ideal step of "
+              "the same logging. Logging every step adds the torque model residual (one ABA and "
+              "one RNEA per side).", "",
+              "| scenario | log every | realism | control step (us) | ratio to ideal |",
+              "|---|---|---|---|---|"]
+    lines += [f"| {r['scenario']} | {r['log_every']} | {r['realism']} | {r['step_us']:.1f} | "
+              f"{r['ratio']:.2f} |" for r in real]
     lines += ["", "## Memory", "",
               f"{mem['seconds']:.0f} s of the paper's scenario at 1 kHz, logging every "
               f"{mem['log_every']} steps ({mem['samples']} samples): the time series take "
