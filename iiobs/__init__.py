@@ -12,7 +12,7 @@ from .delay import (ConstantDelay, DelayChannel, DelayProfile, JitterDelay, Sinu
 from .environment import HumanForce, Wall
 from .errors import IiobsError
 from .estimators import FiniteDifference, TrueVelocity, VelocityEstimator
-from .observer import AugmentedIIObserver
+from .estimators import AugmentedIIObserver
 from .robot import Robot, bundled_robot_names, load_robot
 from .teleop import Teleoperator, TeleopResult
 

@@ -25,7 +25,7 @@ import pinocchio as pin
 
 from .bounds import Bounds, estimate_bounds
 from .estimators import FiniteDifference
-from .observer import AugmentedIIObserver
+from .estimators import AugmentedIIObserver
 from .robot import BUNDLED_ROBOTS_DIR, load_robot
 from .scenario import arm_scenario, paper_scenario, resolve, simulate
 

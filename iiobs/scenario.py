@@ -26,7 +26,7 @@ from .environment import HumanForce, Wall
 from .errors import IiobsError
 from .estimators import FiniteDifference, FrictionCompensated, TrueVelocity
 from .metrics import run_metrics
-from .observer import AugmentedIIObserver
+from .estimators import AugmentedIIObserver
 from .realism import PRESET_NAMES, Realism, perturbed_plant, realism_from_table, resolve_friction
 from .robot import Robot, load_robot
 from .schema import (BOOL, OPT_STR, POS, REQUIRED, STR, VEC3, is_num, num_or, num_vec_or,

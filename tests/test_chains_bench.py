@@ -38,5 +38,8 @@ def test_bench_measures_and_reports():
     row["cpp_aba"] = None
     text = report([row], [], [], {"seconds": 1.0, "log_every": 10, "samples": 100,
                                   "log_mb": 0.1, "peak_rss_mb": 100.0,
-                                  "growth_mb": 1.0}, "C++ n/a")
+                                  "growth_mb": 1.0}, "C++ n/a",
+                  [{"scenario": "paper", "log_every": 1, "realism": "typical", "step_us": 30.0,
+                    "ratio": 1.3}])
     assert "| planar_2dof | 2 | n/a |" in text and "## Memory" in text
+    assert "| paper | 1 | typical | 30.0 | 1.30 |" in text

@@ -10,7 +10,7 @@ from scipy.integrate import solve_ivp
 
 import iiobs
 from conftest import PAPER_BOUNDS, estimated_bounds, random_state, robot, true_trajectory, wobble
-from iiobs.observer import gain_kx, gain_ks, projection
+from iiobs.estimators.observer import gain_kx, gain_ks, projection
 
 
 def bounds_for(name):

@@ -32,10 +32,10 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 
-from .bounds import Bounds
-from .errors import IiobsError
-from .estimators import check_dt, check_vector
-from .robot import Robot
+from ..bounds import Bounds
+from ..errors import IiobsError
+from .base import check_dt, check_vector
+from ..robot import Robot
 
 # Layout of the packed parameter vector handed to the compiled kernel.
 _LAM1, _LAM2, _C, _CR, _KR, _EPS, _ALPHA, _K, _KXMAX = range(9)
@@ -184,6 +184,21 @@ class AugmentedIIObserver:
     (convergence rate: Vo decays like exp(-kr t / 2)), ``eps`` (projection band, in (0, 1)),
     ``alpha`` and ``k`` (the controller's Eq. 14 factor and damping gain, which enter kx).
     ``kx_max`` caps kx (1/s): beyond the paper, off (None) by default, for slow control rates.
+
+    Beyond the paper, both off by default (Eq. 3 unchanged when off):
+
+    - ``bandwidth_hz``: kx = 2 pi bandwidth_hz (the cap kx_max = 2 pi bandwidth_hz, which on
+      real arms always binds: the paper's kx is 1e4 to 1e6 /s). The estimate is then the
+      finite difference low-passed at that bandwidth with the model's acceleration f fed
+      forward, so it does not lag as a plain low-pass does. r >= cr and sigma_hat >= -eps are
+      kept (they do not depend on kx), but kx below the paper's Eq. 3 value voids its proof.
+    - ``disturbance_hz``: n more states, a lumped joint torque d_hat (model error, friction, an
+      unknown payload) added to u in f, driven like a momentum-based disturbance observer by
+      the observer's own correction: d_hat' = w_d M(y) kx (qdot - xh), w_d = 2 pi
+      disturbance_hz. Over a sample the integral of kx (qdot - xh) is exactly
+      xh+ - xh - f dt, so d_hat+ = d_hat + w_d M(y) (xh+ - xh - f dt): computable from y alone.
+      With f's error M^-1 (d - d_hat) and kx >> w_d, d - d_hat decays like exp(-w_d t).
+      With an exact model the correction is zero up to discretisation error, and so is d_hat.
     """
 
     name = "observer"
@@ -198,6 +213,8 @@ class AugmentedIIObserver:
         alpha: float = 4.0,
         k: float = 20.0,
         kx_max: float | None = None,
+        bandwidth_hz: float | None = None,
+        disturbance_hz: float | None = None,
     ) -> None:
         if not isinstance(bounds, Bounds):
             raise IiobsError(f"bounds must be an iiobs.Bounds, got {type(bounds).__name__}")
@@ -208,6 +225,10 @@ class AugmentedIIObserver:
             "alpha": (alpha, alpha > 1, "> 1 (paper Eq. 6)"),
             "k": (k, k > 0, "> 0"),
             "kx_max": (kx_max, kx_max is None or kx_max > 0, "> 0 or None"),
+            "bandwidth_hz": (bandwidth_hz, bandwidth_hz is None or bandwidth_hz > 0,
+                             "> 0 (Hz) or None"),
+            "disturbance_hz": (disturbance_hz, disturbance_hz is None or disturbance_hz > 0,
+                               "> 0 (Hz) or None"),
         }
         for name, (value, ok, rule) in checks.items():
             if not ok or (value is not None and not math.isfinite(value)):
@@ -216,7 +237,15 @@ class AugmentedIIObserver:
         self.bounds = bounds
         self.nv = n = robot.nv
         self.cr, self.kr, self.eps, self.alpha, self.k = cr, kr, eps, alpha, k
-        self.kx_max = kx_max
+        if bandwidth_hz is not None:
+            if kx_max is not None:
+                raise IiobsError("observer: give kx_max or bandwidth_hz, not both")
+            kx_max = 2 * math.pi * bandwidth_hz
+        self.kx_max, self.bandwidth_hz, self.disturbance_hz = kx_max, bandwidth_hz, disturbance_hz
+        self._wd = 0.0 if disturbance_hz is None else 2 * math.pi * disturbance_hz
+        #: the lumped torque disturbance estimate (N m); stays zero when the option is off
+        self._d = np.zeros(n)
+        self._xh_prev = np.zeros(n)
         self._p = np.array(
             [bounds.lam1, bounds.lam2, bounds.c, cr, kr, eps, alpha, k,
              math.inf if kx_max is None else kx_max]
@@ -250,11 +279,17 @@ class AugmentedIIObserver:
         self._z[n] = r0
         self._z[n + 1] = sh0
         self._y[:] = y0
+        self._d[:] = 0.0
 
     @property
     def n_states(self) -> int:
-        """n + 2: xi (n), r and sigma_hat."""
-        return self._z.shape[0]
+        """n + 2: xi (n), r and sigma_hat; n more with the disturbance estimate."""
+        return self._z.shape[0] + (self.nv if self._wd else 0)
+
+    @property
+    def disturbance(self) -> np.ndarray:
+        """The lumped joint torque disturbance estimate d_hat (N m); zero when off."""
+        return self._d.copy()
 
     @property
     def xh(self) -> np.ndarray:
@@ -326,6 +361,8 @@ class AugmentedIIObserver:
         The fast path is one ABA call and one compiled update; inputs that are not contiguous
         float64 vectors of size nv go through validation first.
         """
+        if self._wd:
+            return self._step_with_disturbance(y, u, dt)
         try:
             f = pin.aba(self._model, self._data, self._cfg(self._y), self._xh, u)
             code = _advance(self._z, self._y, y, u, f, dt, self._p)
@@ -337,6 +374,22 @@ class AugmentedIIObserver:
             code = _advance(self._z, self._y, y, u, f, dt, self._p)
         if code:
             self._fail(code, y, u, dt)
+        return self._xh_view
+
+    def _step_with_disturbance(self, y, u, dt) -> np.ndarray:
+        dt = check_dt(dt)
+        y = np.ascontiguousarray(check_vector("y", y, self.nv))
+        u = np.ascontiguousarray(check_vector("u", u, self.nv))
+        M = self.robot.mass_matrix(self._y)  # at the sample where f is evaluated
+        f = pin.aba(self._model, self._data, self._cfg(self._y), self._xh, u + self._d)
+        self._xh_prev[:] = self._xh
+        code = _advance(self._z, self._y, y, u, f, dt, self._p)
+        if code:
+            self._fail(code, y, u, dt)
+        f *= dt
+        np.subtract(self._xh, self._xh_prev, out=self._xh_prev)
+        self._xh_prev -= f
+        self._d += self._wd * (M @ self._xh_prev)
         return self._xh_view
 
     def _fail(self, code: int, y, u, dt) -> None:

@@ -1,4 +1,4 @@
-"""The velocity-estimator interface, and the baselines the observer is compared against.
+"""The velocity-estimator interface, state feedback, and a friction-aware wrapper.
 
 Every estimator has ``reset(y0, xh0=None)`` and ``step(y, u, dt, x_true=None) -> xh``: ``y`` the
 measured joint coordinates at the new sample (rad), ``u`` the total torque applied over the
@@ -13,7 +13,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from .errors import IiobsError
+from ..errors import IiobsError
 
 
 @runtime_checkable
@@ -47,45 +47,6 @@ def check_dt(dt: float) -> float:
     if not (isinstance(dt, (int, float)) and 0.0 < dt < math.inf):
         raise IiobsError(f"dt must be a positive finite number of seconds, got {dt!r}")
     return float(dt)
-
-
-class FiniteDifference:
-    """Backward difference of y through a first-order low-pass (cutoff in Hz; None: no filter)."""
-
-    name = "finite_difference"
-
-    def __init__(self, nv: int, cutoff_hz: float | None = 50.0) -> None:
-        if cutoff_hz is not None and not (cutoff_hz > 0 and math.isfinite(cutoff_hz)):
-            raise IiobsError(f"cutoff_hz must be positive (or None), got {cutoff_hz!r}")
-        self.nv = int(nv)
-        self.cutoff_hz = cutoff_hz
-        self._y = np.zeros(self.nv)
-        self._xh = np.zeros(self.nv)
-        self._raw = np.zeros(self.nv)
-
-    def reset(self, y0, xh0=None) -> None:
-        self._y[:] = check_vector("y0", y0, self.nv)
-        self._xh[:] = 0.0 if xh0 is None else check_vector("xh0", xh0, self.nv)
-
-    def step(self, y, u, dt, x_true=None) -> np.ndarray:
-        dt = check_dt(dt)
-        y = check_vector("y", y, self.nv)
-        np.subtract(y, self._y, out=self._raw)
-        self._raw /= dt
-        self._y[:] = y
-        if self.cutoff_hz is None:
-            self._xh[:] = self._raw
-        else:
-            # Exact discretisation of xh' = 2 pi fc (raw - xh) with raw held over the step.
-            a = -math.expm1(-2.0 * math.pi * self.cutoff_hz * dt)
-            self._raw -= self._xh
-            self._raw *= a
-            self._xh += self._raw
-        return self._xh
-
-    @property
-    def xh(self) -> np.ndarray:
-        return self._xh
 
 
 class TrueVelocity:
