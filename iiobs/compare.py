@@ -19,7 +19,8 @@ from .teleop import TeleopResult
 
 COLUMNS = ("robot", "nv", "realism", "estimator", "rate_hz", "lam1", "lam2", "c", "kx_min", "kx_max",
            "ks_max", "sync_error_rms", "sync_error_max", "est_error_rms",
-           "est_error_max_after_0p5s", "torque_peak", "torque_residual_rms_max", "contact_time", "released",
+           "est_error_max_after_0p5s", "est_error_rms_free", "est_error_rms_transition",
+           "torque_peak", "torque_residual_rms_max", "contact_time", "released",
            "max_joint_motion", "stable", "wall_s", "realtime_factor")
 
 
@@ -47,6 +48,8 @@ def _row(label: str, res: TeleopResult, rate_hz: float) -> dict:
         "sync_error_rms": m["sync_error_rms"], "sync_error_max": m["sync_error_max"],
         "est_error_rms": m.get("est_error_rms"),
         "est_error_max_after_0p5s": m.get("est_error_max_after_0p5s"),
+        "est_error_rms_free": m.get("est_error_rms_free"),
+        "est_error_rms_transition": m.get("est_error_rms_transition"),
         "torque_peak": m["torque_peak"], "torque_residual_rms_max": _residual(res),
         "contact_time": m["contact_time"],
         "released": m["released"], "max_joint_motion": m["max_joint_motion"],
@@ -82,7 +85,8 @@ def write_tables(rows: list[dict], out: Path) -> tuple[Path, Path]:
 
 
 REALISM_COLUMNS = ("robot", "estimator", "realism", "est_error_rms", "growth_vs_ideal",
-                   "est_error_max_after_0p5s", "sync_error_rms", "torque_peak",
+                   "est_error_max_after_0p5s", "est_error_rms_free", "est_error_rms_transition",
+                   "sync_error_rms", "torque_peak",
                    "torque_residual_rms_max", "stable")
 
 
@@ -102,7 +106,8 @@ def realism_table(rows: list[dict]) -> str:
 
 def compare(entries: list[tuple[str, str | None]], out: str | Path, duration: float | None = None,
             rate_hz: float | None = None, kx_cap: bool = False, progress: bool = True,
-            realism: tuple[str, ...] = ("ideal",), seed: int | None = None) -> list[dict]:
+            realism: tuple[str, ...] = ("ideal",), seed: int | None = None,
+            estimators: tuple[str, ...] = FEEDBACKS) -> list[dict]:
     """Run every arm with every estimator under every realism preset; write comparison.csv/.md
     (and realism.md when presets other than ideal ran) and figures to ``out``. Every setup is
     resolved before the first run, so bad input stops it before any simulation."""
@@ -125,7 +130,7 @@ def compare(entries: list[tuple[str, str | None]], out: str | Path, duration: fl
     rows, per_preset = [], {}
     for preset, label, setup in setups:
         runs = {}
-        for fb in FEEDBACKS:
+        for fb in estimators:
             runs[fb] = simulate(setup, fb, duration=duration, progress=progress)
             rows.append(_row(label, runs[fb], setup.scenario["control"]["rate_hz"]))
         per_preset.setdefault(preset, {})[label] = runs

@@ -27,11 +27,25 @@ def estimation_error(result: TeleopResult) -> np.ndarray:
                       np.linalg.norm(s["qd_slave"] - s["xh_slave"], axis=1))
 
 
+def phase_masks(result: TeleopResult, settle: float = 0.5,
+                window: float = 0.5) -> dict[str, np.ndarray]:
+    """Samples by phase, after the first ``settle`` s: ``transition`` the ``window`` s after
+    each contact change (impact with the wall, release), ``free`` the rest."""
+    t, contact = result.t, result.series["contact"] > 0
+    changes = t[1:][np.diff(contact.astype(int)) != 0]
+    near = np.zeros(t.size, bool)
+    for tc in changes:
+        near |= (t >= tc) & (t < tc + window)
+    after = t > settle
+    return {"free": after & ~near, "transition": after & near}
+
+
 def run_metrics(result: TeleopResult, settle: float = 0.5) -> dict:
     """Synchronisation, estimation, contact and stability metrics of one run.
 
     ``est_error_*`` compare the estimate with the true velocity (both sides, Euclidean norm per
-    sample); ``_after_0p5s`` skips the first ``settle`` seconds of convergence.
+    sample); ``_after_0p5s`` skips the first ``settle`` seconds of convergence; ``_free`` and
+    ``_transition`` split the rest by :func:`phase_masks`.
     """
     t, s = result.t, result.series
     sync = np.linalg.norm(s["q_master"] - s["q_slave"], axis=1)
@@ -85,6 +99,9 @@ def run_metrics(result: TeleopResult, settle: float = 0.5) -> dict:
     elif result.info["estimator_master"] != "state":
         metrics.update(est_error_max_after_0p5s=float(est[after].max()) if after.any() else None,
                        est_error_rms=_rms(est))
+    if "est_error_rms" in metrics:
+        for phase, mask in phase_masks(result, settle).items():
+            metrics[f"est_error_rms_{phase}"] = _rms(est[mask]) if mask.any() else None
     if result.info.get("realism_stats"):
         metrics["realism"] = realism_metrics(result)
     return metrics

@@ -35,7 +35,8 @@ def _shade_contact(ax, result: TeleopResult) -> None:
 
 
 def positions(runs: dict[str, TeleopResult], path: Path, joint: int, title: str) -> Path:
-    """Figure 1: q_m and q_s of one joint, for each feedback."""
+    """Figure 1: q_m and q_s of one joint, for state feedback, the observer and finite
+    differences (the other estimators' curves lie on these)."""
     fig, ax = plt.subplots(figsize=(8, 4.5))
     styles = {"state": ("C0", "C1", "-"), "observer": ("C2", "C3", "--"),
               "finite_difference": ("C4", "C5", ":")}
@@ -43,6 +44,8 @@ def positions(runs: dict[str, TeleopResult], path: Path, joint: int, title: str)
     _shade_contact(ax, first)
     tag = {"state": "s", "observer": "o", "finite_difference": "fd"}
     for name, res in runs.items():
+        if name not in styles:
+            continue
         cm, cs, ls = styles[name]
         ax.plot(res.t, res["q_master"][:, joint], color=cm, ls=ls, lw=1.6,
                 label=f"master $q^{{{tag[name]}}}_{{m{joint + 1}}}$ ({name})")
@@ -146,24 +149,28 @@ def compare_figures(per_arm: dict[str, dict[str, TeleopResult]], rows: list[dict
         paths.append(estimation_errors(runs, out / f"{stem}_estimation_error{suffix}.png",
                                        f"{label}{suffix}"))
     labels = list(per_arm)
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
-    width = 0.27
+    kinds = list(next(iter(per_arm.values())))
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(12, 4.5))
+    width = 0.8 / len(kinds)
     x = np.arange(len(labels))
-    for i, est in enumerate(("state", "observer", "finite_difference")):
-        sync = [next(r["sync_error_rms"] for r in rows if r["robot"] == lab and r["estimator"] == est)
-                for lab in labels]
-        a1.bar(x + (i - 1) * width, sync, width, label=est)
+
+    def value(lab, est, key):
+        return next(r[key] for r in rows if r["robot"] == lab and r["estimator"] == est)
+
+    for i, est in enumerate(kinds):
+        offset = (i - (len(kinds) - 1) / 2) * width
+        a1.bar(x + offset, [value(lab, est, "sync_error_rms") for lab in labels], width,
+               label=est, color=f"C{i}")
         if est != "state":
-            e = [next(r["est_error_rms"] for r in rows if r["robot"] == lab and r["estimator"] == est)
-                 for lab in labels]
-            a2.bar(x + (i - 1.5) * width, e, width, label=est, color=f"C{i}")
+            a2.bar(x + offset, [value(lab, est, "est_error_rms") for lab in labels], width,
+                   label=est, color=f"C{i}")
     for ax, ylabel in ((a1, "sync error RMS |q_m - q_s| (rad)"), (a2, "velocity error RMS (rad/s)")):
         ax.set_xticks(x, labels, rotation=20, fontsize=8)
         ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3, axis="y")
         ax.legend(fontsize=8)
     a2.set_yscale("log")
-    fig.suptitle("observer vs state feedback vs finite differences, default scenarios"
+    fig.suptitle("velocity estimators in the loop, default scenarios"
                  + (f", realism {suffix.lstrip('_')}" if suffix else ""))
     paths.append(_save(fig, out / f"overview{suffix}.png", dpi=110))
     return paths

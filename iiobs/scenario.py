@@ -24,9 +24,8 @@ from .controller import PDGains, design_damping
 from .delay import ConstantDelay, DelayProfile, JitterDelay, SinusoidalDelay, TraceDelay
 from .environment import HumanForce, Wall
 from .errors import IiobsError
-from .estimators import FiniteDifference, FrictionCompensated, TrueVelocity
+from .estimators import KINDS, FrictionCompensated, build, check_knobs
 from .metrics import run_metrics
-from .estimators import AugmentedIIObserver
 from .realism import PRESET_NAMES, Realism, perturbed_plant, realism_from_table, resolve_friction
 from .robot import Robot, load_robot
 from .schema import (BOOL, OPT_STR, POS, REQUIRED, STR, VEC3, is_num, num_or, num_vec_or,
@@ -39,7 +38,7 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 SCENARIO_DIR = Path(str(resources.files("iiobs.scenarios")))
-FEEDBACKS = ("state", "observer", "finite_difference")
+FEEDBACKS = tuple(KINDS)
 
 #: section -> key -> (default, validator, what it must be)
 SCHEMA: dict[str, dict[str, tuple]] = {
@@ -83,7 +82,6 @@ SCHEMA: dict[str, dict[str, tuple]] = {
         "xh0_slave": ("zero", vec_or("zero"), "'zero' or a list of numbers"),
         "kx_max": ("none", num_or("none", "rate"), "'none', 'rate' or a number > 0"),
         "measure_interaction": (True, BOOL, "true or false"),
-        "fd_cutoff_hz": (50.0, POS, "a number > 0"),
     },
     "delay.master": {},
     "delay.slave": {},
@@ -133,6 +131,8 @@ class Scenario:
     realism: Realism = field(default_factory=Realism)
     #: the [realism] table as given, so that a preset or seed can be changed over it
     realism_table: dict = field(default_factory=dict)
+    #: estimator -> knob -> value: the [knobs.NAME] tables (e.g. a tuning's result)
+    knobs: dict = field(default_factory=dict)
 
     def __getitem__(self, section: str) -> dict[str, Any]:
         return self.values[section]
@@ -157,11 +157,12 @@ def parse_scenario(data: dict, source: str) -> Scenario:
     top = {k: v for k, v in data.items() if not isinstance(v, dict)}
     delays = sections.pop("delay", {})
     realism_table = sections.pop("realism", {})
+    knobs = parse_knobs(sections.pop("knobs", {}), source)
     known = set(SCHEMA) - {"", "delay.master", "delay.slave"}
     for key in sections:
         if key not in known:
             raise IiobsError(f"{source}: unknown section [{key}] (allowed: "
-                             f"{', '.join(sorted(known | {'delay', 'realism'}))})")
+                             f"{', '.join(sorted(known | {'delay', 'knobs', 'realism'}))})")
     values = {"": section(top, SCHEMA[""], "top level", source)}
     for name in known:
         values[name] = section(sections.get(name, {}), SCHEMA[name], name, source)
@@ -176,7 +177,23 @@ def parse_scenario(data: dict, source: str) -> Scenario:
         values[f"delay.{side}"] = {"kind": kind, **section(table, DELAY_SCHEMA[kind],
                                                             f"delay.{side}", source)}
     realism = realism_from_table(realism_table, source)
-    return Scenario(values, source, realism, copy.deepcopy(realism_table))
+    return Scenario(values, source, realism, copy.deepcopy(realism_table), knobs)
+
+
+def parse_knobs(table: dict, source: str) -> dict[str, dict[str, float]]:
+    """[knobs.NAME] tables: each estimator's knobs, checked against the registry."""
+    if not isinstance(table, dict):
+        raise IiobsError(f"{source}: [knobs] must hold tables [knobs.NAME]")
+    out = {}
+    for name, knobs in table.items():
+        if name not in KINDS:
+            raise IiobsError(f"{source}: [knobs.{name}]: unknown estimator (choose from "
+                             f"{', '.join(KINDS)})")
+        if not isinstance(knobs, dict):
+            raise IiobsError(f"{source}: [knobs.{name}] must be a table")
+        check_knobs(name, knobs, f"{source}: [knobs.{name}] ")
+        out[name] = {k: float(v) for k, v in knobs.items()}
+    return out
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -389,14 +406,9 @@ def resolve(scenario: Scenario, slave_override: str | None = None) -> Setup:
                  human, wall, q0m, q0s, v0m, v0s, sc.realism)
 
 
-def _estimator(kind: str, robot: Robot, bounds: Bounds, setup: Setup, side: str):
+def observer_parameters(setup: Setup, side: str) -> dict:
+    """AugmentedIIObserver's bounds and parameters for one side of a resolved scenario."""
     ob, ctl = setup.scenario["observer"], setup.scenario["control"]
-    if kind == "state":
-        return TrueVelocity(robot.nv), {}
-    if kind == "finite_difference":
-        return FiniteDifference(robot.nv, ob["fd_cutoff_hz"]), {}
-    if kind != "observer":
-        raise IiobsError(f"unknown feedback '{kind}' (choose from {', '.join(FEEDBACKS)})")
     # kx's alpha k r^2 / 4 term dominates the damping's energy (Eq. 13); with per-joint k the
     # largest is the conservative scalar
     k = np.max(np.atleast_1d(setup.gains.k_master if side == "master" else setup.gains.k_slave))
@@ -408,21 +420,34 @@ def _estimator(kind: str, robot: Robot, bounds: Bounds, setup: Setup, side: str)
         # is already the model-corrected finite difference, and the cap keeps r's growth from
         # feeding ever larger gains.
         kx_max = ctl["rate_hz"]
-    obs = AugmentedIIObserver(robot, bounds, cr=ob["cr"], kr=ob["kr"], eps=ob["eps"],
-                              alpha=ctl[f"alpha_{side}"], k=float(k), kx_max=kx_max)
+    return {"bounds": setup.bounds_master if side == "master" else setup.bounds_slave,
+            "cr": ob["cr"], "kr": ob["kr"], "eps": ob["eps"], "alpha": ctl[f"alpha_{side}"],
+            "k": float(k), "kx_max": kx_max}
+
+
+def _estimator(name: str, robot: Robot, setup: Setup, side: str):
+    kind = KINDS.get(name)
+    if kind is None:
+        raise IiobsError(f"unknown feedback '{name}' (choose from {', '.join(FEEDBACKS)})")
+    ob = setup.scenario["observer"]
+    observer = observer_parameters(setup, side) if name.startswith("observer") else None
+    est = build(name, robot, setup.scenario.knobs.get(name, {}), observer,
+                rate_hz=setup.scenario["control"]["rate_hz"])
     friction = model_friction(setup.realism, robot, f"{side} {robot.name}")
-    if friction is not None:
-        obs = FrictionCompensated(obs, friction)
+    if kind.uses_model and friction is not None:
+        est = FrictionCompensated(est, friction)
+    if observer is None:
+        return est, {}
     xh0 = _vector(ob[f"xh0_{side}"], np.zeros(robot.nv), f"observer xh0_{side}", robot.nv)
-    return obs, {"xh0": xh0, "r0": ob["r0"]}
+    return est, {"xh0": xh0, "r0": ob["r0"]}
 
 
 def simulate(setup: Setup, feedback: str, duration: float | None = None,
              progress: bool = False) -> TeleopResult:
     """One run of the scenario with ``feedback`` velocity (state, observer, finite_difference)."""
     sc = setup.scenario
-    est_m, init_m = _estimator(feedback, setup.master, setup.bounds_master, setup, "master")
-    est_s, init_s = _estimator(feedback, setup.slave, setup.bounds_slave, setup, "slave")
+    est_m, init_m = _estimator(feedback, setup.master, setup, "master")
+    est_s, init_s = _estimator(feedback, setup.slave, setup, "slave")
     tele = Teleoperator(setup.master, setup.slave, est_m, est_s, setup.gains, setup.delay_master,
                         setup.delay_slave, setup.human, setup.wall,
                         measure_interaction=sc["observer"]["measure_interaction"],

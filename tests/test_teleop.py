@@ -179,12 +179,13 @@ def test_cli_run_bad_input_is_one_line(args, text, tmp_path, capsys):
 def test_compare_two_arms_writes_the_table(tmp_path):
     from iiobs.compare import COLUMNS, compare
 
+    kinds = ("state", "observer", "finite_difference", "levant")
     rows = compare([("planar_2dof", None), ("ur5", None)], tmp_path, duration=1.5,
-                   progress=False)
+                   progress=False, estimators=kinds)
     header = (tmp_path / "comparison.csv").read_text().splitlines()[0].split(",")
     assert header == list(COLUMNS)
     md = (tmp_path / "comparison.md").read_text()
-    assert md.count("\n") == 2 + 6 and "| ur5 | 6 | ideal | observer |" in md
+    assert md.count("\n") == 2 + 2 * len(kinds) and "| ur5 | 6 | ideal | observer |" in md
     for name in ("planar_2dof_positions.png", "ur5_estimation_error.png", "overview.png"):
         assert (tmp_path / name).stat().st_size > 0
     by = {(r["robot"], r["estimator"]): r for r in rows}

@@ -10,7 +10,9 @@ from .differences import FiniteDifference
 from .kalman import KinematicKalman, ModelKalman
 from .levant import LevantDifferentiator
 from .observer import AugmentedIIObserver
+from .registry import ESTIMATORS, KINDS, EstimatorKind, Knob, build, check_knobs
 
-__all__ = ["AugmentedIIObserver", "FiniteDifference", "FrictionCompensated",
+__all__ = ["ESTIMATORS", "KINDS", "AugmentedIIObserver", "EstimatorKind", "FiniteDifference",
+           "FrictionCompensated", "Knob", "build", "check_knobs",
            "KinematicKalman", "LevantDifferentiator", "ModelKalman", "TrueVelocity",
            "VelocityEstimator", "check_dt", "check_vector"]

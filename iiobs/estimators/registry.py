@@ -1,0 +1,111 @@
+"""Every estimator a run can use, by name, with its knobs (what tuning may change) and their
+defaults and search ranges."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ..errors import IiobsError
+from ..robot import Robot
+from .base import TrueVelocity, VelocityEstimator
+from .differences import FiniteDifference
+from .kalman import KinematicKalman, ModelKalman
+from .levant import LevantDifferentiator
+from .observer import AugmentedIIObserver
+
+
+@dataclass(frozen=True)
+class Knob:
+    """One tunable parameter: its default and the (log-scale) range tuning searches."""
+
+    name: str
+    default: float
+    low: float
+    high: float
+    unit: str
+
+
+@dataclass(frozen=True)
+class EstimatorKind:
+    name: str
+    description: str
+    knobs: tuple[Knob, ...] = ()
+    uses_model: bool = False
+
+
+_CUTOFF = Knob("cutoff_hz", 50.0, 1.0, 450.0, "Hz")
+_POSITION_NOISE = Knob("position_noise", 1e-5, 1e-8, 1e-2, "rad")
+
+KINDS: dict[str, EstimatorKind] = {k.name: k for k in (
+    EstimatorKind("state", "true velocity (state feedback, a simulation baseline)"),
+    EstimatorKind("observer", "the paper's observer (Eq. 3) as designed", (), True),
+    EstimatorKind("observer_dob", "the observer with kx as a bandwidth and a torque "
+                  "disturbance estimate (beyond the paper)",
+                  (Knob("bandwidth_hz", 50.0, 1.0, 450.0, "Hz"),
+                   Knob("disturbance_hz", 2.0, 0.05, 50.0, "Hz")), True),
+    EstimatorKind("finite_difference", "backward difference + first-order low-pass", (_CUTOFF,)),
+    EstimatorKind("finite_difference_bw2", "backward difference + 2nd-order Butterworth",
+                  (_CUTOFF,)),
+    EstimatorKind("levant", "Levant's robust exact differentiator, implicit",
+                  (Knob("lipschitz", 10.0, 1e-2, 1e4, "rad/s^2"),)),
+    EstimatorKind("kinematic_kalman", "constant-acceleration Kalman filter",
+                  (_POSITION_NOISE, Knob("process_noise", 1e4, 1e-2, 1e12, "rad^2/s^5"))),
+    EstimatorKind("model_kalman", "Kalman filter predicting with the model's acceleration",
+                  (_POSITION_NOISE, Knob("process_noise", 1.0, 1e-6, 1e8, "rad^2/s^3")), True),
+)}
+
+#: Estimators that estimate (every kind but state feedback).
+ESTIMATORS = tuple(k for k in KINDS if k != "state")
+
+
+def kind(name: str) -> EstimatorKind:
+    if name not in KINDS:
+        raise IiobsError(f"unknown estimator '{name}' (choose from {', '.join(KINDS)})")
+    return KINDS[name]
+
+
+def check_knobs(name: str, knobs: dict, where: str = "") -> dict[str, float]:
+    """``knobs`` for estimator ``name`` with defaults filled in; unknown or non-positive knobs
+    are an error naming them."""
+    k = kind(name)
+    allowed = {kn.name: kn for kn in k.knobs}
+    unknown = sorted(set(knobs) - set(allowed))
+    if unknown:
+        what = ", ".join(allowed) if allowed else "none"
+        raise IiobsError(f"{where}estimator {name} has no knob '{unknown[0]}' (knobs: {what})")
+    out = {}
+    for kn in k.knobs:
+        value = knobs.get(kn.name, kn.default)
+        if isinstance(value, bool) or not (isinstance(value, (int, float))
+                                           and math.isfinite(value) and value > 0):
+            raise IiobsError(f"{where}estimator {name}: {kn.name} must be a number > 0 "
+                             f"({kn.unit}), got {value!r}")
+        out[kn.name] = float(value)
+    return out
+
+
+def build(name: str, robot: Robot, knobs: dict | None = None, observer: dict | None = None,
+          rate_hz: float | None = None) -> VelocityEstimator:
+    """Estimator ``name`` for ``robot``. ``observer``: AugmentedIIObserver's bounds and
+    parameters (for the observer kinds); ``rate_hz``: the nominal sample rate (the Butterworth
+    filter's design rate)."""
+    k = check_knobs(name, knobs or {})
+    n = robot.nv
+    if name == "state":
+        return TrueVelocity(n)
+    if name in ("observer", "observer_dob"):
+        if observer is None:
+            raise IiobsError(f"estimator {name} needs the observer's bounds and parameters")
+        if name == "observer_dob":  # its bandwidth replaces any cap on kx
+            observer = {key: v for key, v in observer.items() if key != "kx_max"}
+        return AugmentedIIObserver(robot, **observer, **k)
+    if name == "finite_difference":
+        return FiniteDifference(n, k["cutoff_hz"], order=1)
+    if name == "finite_difference_bw2":
+        return FiniteDifference(n, k["cutoff_hz"], order=2, rate_hz=rate_hz)
+    if name == "levant":
+        return LevantDifferentiator(n, k["lipschitz"])
+    if name == "kinematic_kalman":
+        return KinematicKalman(n, k["position_noise"], k["process_noise"])
+    return ModelKalman(robot, k["position_noise"], k["process_noise"])
