@@ -13,6 +13,7 @@ from typing import Sequence
 import numpy as np
 
 from .errors import IiobsError
+from .estimators import KINDS
 
 
 def _cmd_bounds(args: argparse.Namespace) -> int:
@@ -118,11 +119,12 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     entries = parse_pairs(args.sources, args.slave_of)
     with _warnings_to_stderr():
         rows = compare(entries, args.out, duration=args.duration, rate_hz=args.rate,
-                       kx_cap=args.kx_cap, realism=tuple(args.realism), seed=args.seed)
+                       kx_cap=args.kx_cap, realism=tuple(args.realism), seed=args.seed,
+                       estimators=tuple(args.estimators))
     table = Path(args.out) / ("comparison.md" if args.realism == ["ideal"] else "realism.md")
     print(table.read_text(), end="")
     print(f"wrote {args.out}/comparison.csv, {table.name} and figures")
-    return 0 if all(r["stable"] for r in rows if r["estimator"] != "finite_difference") else 1
+    return 0 if all(r["stable"] for r in rows if r["estimator"] in ("state", "observer")) else 1
 
 
 def _realism_line(r: dict) -> str:
@@ -193,7 +195,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("source", nargs="?", help="robot for master and slave (default: the paper's)")
     p.add_argument("--slave", help="a different slave robot (same nv)")
     p.add_argument("--scenario", help="scenario TOML file")
-    p.add_argument("--feedback", choices=["observer", "state", "both"], default="both")
+    p.add_argument("--feedback", choices=[*KINDS, "both"], default="both",
+                   help="velocity for the controllers: an estimator, or 'both' (state feedback "
+                        "and the paper's observer, the default)")
     p.add_argument("--duration", type=float, help="simulated seconds (default: the scenario's)")
     _realism_options(p, several=False)
     p.add_argument("--out", default="out", help="output folder (default: out/)")
@@ -208,6 +212,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--kx-cap", action="store_true",
                    help="beyond the paper: cap the observer's kx at the control rate")
     _realism_options(p, several=True)
+    p.add_argument("--estimators", nargs="+", choices=list(KINDS), default=list(KINDS),
+                   metavar="NAME", help=f"which (default: all of {', '.join(KINDS)})")
     p.add_argument("--out", default="out/compare", help="output folder")
     p.set_defaults(func=_cmd_compare)
 

@@ -80,6 +80,8 @@ class _Side:
         #: What the estimator is given: the position reading and the measured torque.
         self.y = np.zeros(self.nv)
         self.u_meas = np.zeros(self.nv)
+        #: the interval the estimator was told at this sample (NaN: the sample was dropped)
+        self.dt = 0.0
         self.interaction = np.zeros(self.nv)
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
@@ -249,8 +251,10 @@ class Teleoperator:
         sensor's reading, skipped when the sample is dropped."""
         if side.sensor is None:
             side.estimator.step(q, u, control_dt, x_true=v)
+            side.dt = control_dt
             return
         dt = side.sensor.read(t, q, v)
+        side.dt = math.nan if dt is None else dt
         if dt is not None:
             side.estimator.step(side.sensor.y, u, dt, x_true=v)
 
@@ -305,6 +309,7 @@ class Teleoperator:
         qs = check_vector("q0_slave", s.robot.q_reference if q0_slave is None else q0_slave, n).copy()
         vm = check_vector("v0_master", np.zeros(n) if v0_master is None else v0_master, n).copy()
         vs = check_vector("v0_slave", np.zeros(n) if v0_slave is None else v0_slave, n).copy()
+        m.dt = s.dt = 0.0
         sensor_spec = None
         if self.realism is not None and not self.realism.sensor.is_ideal:
             sensor_spec = self.realism.sensor
@@ -410,7 +415,7 @@ class _Log:
 
     VECTORS = ("q_master", "q_slave", "qd_master", "qd_slave", "xh_master", "xh_slave",
                "tau_master", "tau_slave", "y_master", "y_slave", "u_master", "u_slave")
-    SCALARS = ("contact", "delay_master", "delay_slave", "r_master", "r_slave",
+    SCALARS = ("contact", "delay_master", "delay_slave", "dt_master", "dt_slave", "r_master", "r_slave",
                "sigma_hat_master", "sigma_hat_slave", "kx_master", "kx_slave", "ks_master", "ks_slave",
                "Vo", "V1")
 
@@ -440,6 +445,7 @@ class _Log:
         d["tau_master"][i], d["tau_slave"][i] = m.tau, s.tau
         d["y_master"][i], d["y_slave"][i] = m.y, s.y
         d["u_master"][i], d["u_slave"][i] = m.u_meas, s.u_meas
+        d["dt_master"][i], d["dt_slave"][i] = m.dt, s.dt
         d["force_human"][i], d["force_wall"][i] = m.force, s.force
         d["ee_master"][i] = m.position() if tele.human is not None else m.place(qm)
         d["ee_slave"][i] = s.position() if tele.wall is not None else s.place(qs)

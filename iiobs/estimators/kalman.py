@@ -1,5 +1,5 @@
 """Kalman filters for joint velocity: a kinematic one (constant acceleration) and one that
-predicts with the robot model's acceleration f = M^-1(u - C v - g).
+adds the robot model's acceleration f = M^-1(u - C v - g) to its prediction.
 
 Both are linear filters per joint with the position as measurement. Every joint has the same
 transition F(dt), process noise Q(dt), measurement row H = (1, 0, ...) and noise R, so one
@@ -89,29 +89,25 @@ class KinematicKalman(_SharedKalman):
         return F, Q
 
 
-class ModelKalman(_SharedKalman):
-    """Kalman filter per joint with state (q, qdot) whose prediction uses the robot model:
-    q+ = q + qdot dt + f dt^2 / 2, qdot+ = qdot + f dt, f = M^-1(q)(u - C(q, qdot) qdot - g(q))
-    (one ABA at the prior estimate), the same model the observer uses. The model's error is
-    white acceleration noise of spectral density ``process_noise`` ((rad/s^2)^2 s); position
-    noise ``position_noise`` (rad std). The covariance ignores df/dx (f enters as a known input),
-    which keeps it shared by the joints."""
+class ModelKalman(KinematicKalman):
+    """The kinematic filter with the robot model's acceleration as its input: state
+    (q, qdot, a_d), q+ = q + qdot dt + (f + a_d) dt^2 / 2, qdot+ = qdot + (f + a_d) dt, with
+    f = M^-1(q)(u - C(q, qdot) qdot - g(q)) from one ABA at the prior estimate (the model the
+    observer uses) and a_d the model's acceleration error, a random walk driven by white jerk
+    (``process_noise``, rad^2/s^5). With f = 0 it is :class:`KinematicKalman` exactly; a
+    model that is right makes a_d small and the filter can trust its prediction more. The
+    covariance ignores df/dx (f enters as a known input), which keeps it shared by the joints.
+    """
 
     name = "model_kalman"
     who = "model-based Kalman filter"
-    m = 2
 
     def __init__(self, robot: Robot, position_noise: float, process_noise: float) -> None:
         super().__init__(robot.nv, position_noise, process_noise)
         self.robot = robot
 
-    def _transition(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        F = np.array([[1.0, dt], [0.0, 1.0]])
-        Q = self.process_noise * np.array([[dt**3 / 3, dt**2 / 2], [dt**2 / 2, dt]])
-        return F, Q
-
     def _model_term(self, dt: float, u: np.ndarray) -> np.ndarray:
         u = check_vector("u", u, self.nv)
         r = self.robot
         f = pin.aba(r.model, r.data, r.configuration(self._x[0]), self._x[1], u)
-        return np.outer([0.5 * dt * dt, dt], f)
+        return np.outer([0.5 * dt * dt, dt, 0.0], f)

@@ -35,7 +35,8 @@ class EstimatorKind:
 
 
 _CUTOFF = Knob("cutoff_hz", 50.0, 1.0, 450.0, "Hz")
-_POSITION_NOISE = Knob("position_noise", 1e-5, 1e-8, 1e-2, "rad")
+_POSITION_NOISE = Knob("position_noise", 1e-5, 1e-8, 1.0, "rad")
+_JERK = Knob("process_noise", 1e4, 1e-4, 1e14, "rad^2/s^5")
 
 KINDS: dict[str, EstimatorKind] = {k.name: k for k in (
     EstimatorKind("state", "true velocity (state feedback, a simulation baseline)"),
@@ -50,9 +51,9 @@ KINDS: dict[str, EstimatorKind] = {k.name: k for k in (
     EstimatorKind("levant", "Levant's robust exact differentiator, implicit",
                   (Knob("lipschitz", 10.0, 1e-2, 1e4, "rad/s^2"),)),
     EstimatorKind("kinematic_kalman", "constant-acceleration Kalman filter",
-                  (_POSITION_NOISE, Knob("process_noise", 1e4, 1e-2, 1e12, "rad^2/s^5"))),
-    EstimatorKind("model_kalman", "Kalman filter predicting with the model's acceleration",
-                  (_POSITION_NOISE, Knob("process_noise", 1.0, 1e-6, 1e8, "rad^2/s^3")), True),
+                  (_POSITION_NOISE, _JERK)),
+    EstimatorKind("model_kalman", "the kinematic Kalman filter with the model's acceleration "
+                  "as input", (_POSITION_NOISE, _JERK), True),
 )}
 
 #: Estimators that estimate (every kind but state feedback).

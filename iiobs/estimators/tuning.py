@@ -1,0 +1,154 @@
+"""Fair tuning: each estimator's knobs chosen by minimising its velocity error on a training
+trajectory (a simulated run or a segment of a recorded log), to be evaluated on another.
+
+An estimator is replayed causally over what it would see (positions, torques, the intervals
+it is told) against a reference velocity; the error is the RMS over samples and joints after a
+settling time. Search: a log-spaced grid over each knob's range, then a bounded local
+refinement from the best point (Brent for one knob, Nelder-Mead for two), in log10 space.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Callable
+
+import numpy as np
+from scipy import optimize
+
+from ..errors import IiobsError
+from ..robot import Robot
+from .base import VelocityEstimator
+from .registry import kind, build
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """What an estimator is fed at each sample k, and the velocity it should find there.
+
+    ``y[k]`` positions (rad), ``u[k]`` the torque applied from sample k on (N m), ``dt[k]`` the
+    interval the estimator is told at sample k (NaN: the sample is missing; ``dt[0]`` unused),
+    ``reference[k]`` the velocity to compare with (rad/s).
+    """
+
+    t: np.ndarray
+    y: np.ndarray
+    u: np.ndarray
+    dt: np.ndarray
+    reference: np.ndarray
+    source: str
+
+    @classmethod
+    def from_result(cls, result, side: str = "master") -> "Trajectory":
+        """One side of a :class:`~iiobs.TeleopResult` logged at every control step: what its
+        estimator saw (``y_*``, ``u_*``, ``dt_*``) and its true velocity."""
+        s = result.series
+        if not np.allclose(np.diff(result.t), result.info["control_dt"]):
+            raise IiobsError("tuning needs a run logged at every control step (log_every = 1)")
+        return cls(result.t, s[f"y_{side}"], s[f"u_{side}"], s[f"dt_{side}"],
+                   s[f"qd_{side}"], f"{result.info.get('scenario', 'run')} ({side})")
+
+    @classmethod
+    def from_log(cls, t, q, tau, dq, source: str, drop_stale: bool = True) -> "Trajectory":
+        """A recorded log: time stamps, positions, measured torques, reference velocities.
+        ``drop_stale``: a sample whose position repeats the previous one exactly is removed (the
+        next one is told the whole interval), as a real-time estimator would skip it."""
+        t, q, tau, dq = (np.asarray(a, float) for a in (t, q, tau, dq))
+        keep = np.ones(t.size, bool)
+        if drop_stale:
+            keep[1:] = np.any(np.diff(q, axis=0) != 0, axis=1)
+        t, q, tau, dq = t[keep], q[keep], tau[keep], dq[keep]
+        dt = np.concatenate([[0.0], np.diff(t)])
+        return cls(t, q, tau, dt, dq, source)
+
+    def segment(self, start: float = -math.inf, stop: float = math.inf) -> "Trajectory":
+        """The samples with start <= t < stop (the first of them is the estimator's y0)."""
+        keep = (self.t >= start) & (self.t < stop)
+        if keep.sum() < 3:
+            raise IiobsError(f"{self.source}: fewer than 3 samples in [{start}, {stop}) s")
+        return replace(self, t=self.t[keep], y=self.y[keep], u=self.u[keep], dt=self.dt[keep],
+                       reference=self.reference[keep])
+
+    @property
+    def rate_hz(self) -> float:
+        return 1.0 / float(np.nanmedian(self.dt[1:]))
+
+
+def replay(estimator: VelocityEstimator, traj: Trajectory) -> np.ndarray:
+    """The estimates (N x nv) of ``estimator`` run causally over ``traj``; a missing sample
+    repeats the previous estimate."""
+    out = np.zeros_like(traj.reference)
+    estimator.reset(traj.y[0])
+    xh = np.zeros(traj.y.shape[1])
+    for k in range(1, traj.t.size):
+        if not math.isnan(traj.dt[k]):
+            xh = estimator.step(traj.y[k], traj.u[k - 1], float(traj.dt[k]))
+        out[k] = xh
+    return out
+
+
+def errors(estimate: np.ndarray, traj: Trajectory, settle: float = 0.5) -> dict:
+    """RMS and 99th percentile of |estimate - reference| over joints and the samples after
+    ``settle`` s from the trajectory's start; RMS per joint too."""
+    after = traj.t >= traj.t[0] + settle
+    err = estimate[after] - traj.reference[after]
+    if not np.all(np.isfinite(err)):
+        return {"rms": math.inf, "p99": math.inf, "rms_per_joint": None}
+    return {"rms": float(np.sqrt(np.mean(err**2))),
+            "p99": float(np.percentile(np.abs(err), 99)),
+            "rms_per_joint": np.sqrt(np.mean(err**2, axis=0)).tolist()}
+
+
+@dataclass
+class Tuned:
+    name: str
+    knobs: dict[str, float]
+    rms: float
+    evaluations: int
+
+
+def tune(name: str, robot: Robot, traj: Trajectory, observer: dict | None = None,
+         settle: float = 0.5, wrap: Callable | None = None) -> Tuned:
+    """The knobs of estimator ``name`` that minimise its RMS velocity error on ``traj``.
+    ``observer``: the observer kinds' bounds and parameters; ``wrap``: applied to each built
+    estimator (e.g. a friction model). A knob-less estimator is evaluated once."""
+    k = kind(name)
+    rate = traj.rate_hz
+    ranges = []
+    for kn in k.knobs:
+        high = min(kn.high, 0.45 * rate) if kn.unit == "Hz" else kn.high
+        ranges.append((math.log10(kn.low), math.log10(high)))
+    count = [0]
+    cache: dict[tuple, float] = {}
+
+    def cost(logs) -> float:
+        key = tuple(round(float(x), 6) for x in logs)
+        if key not in cache:
+            count[0] += 1
+            knobs = {kn.name: 10.0 ** x for kn, x in zip(k.knobs, key)}
+            try:
+                est = build(name, robot, knobs, observer, rate_hz=rate)
+                est = wrap(est) if wrap else est
+                cache[key] = errors(replay(est, traj), traj, settle)["rms"]
+            except IiobsError:
+                cache[key] = math.inf
+        return cache[key]
+
+    if not ranges:
+        return Tuned(name, {}, cost(()), count[0])
+    grid = [np.linspace(lo, hi, 13 if len(ranges) == 1 else 7) for lo, hi in ranges]
+    points = np.array(np.meshgrid(*grid, indexing="ij")).reshape(len(ranges), -1).T
+    best = min(points, key=cost)
+    if len(ranges) == 1:
+        step = grid[0][1] - grid[0][0]
+        lo, hi = max(ranges[0][0], best[0] - step), min(ranges[0][1], best[0] + step)
+        res = optimize.minimize_scalar(lambda x: cost([x]), bounds=(lo, hi), method="bounded",
+                                       options={"xatol": 0.01})
+        candidates = [best, np.array([res.x])]
+    else:
+        res = optimize.minimize(cost, best, method="Nelder-Mead", bounds=ranges,
+                                options={"xatol": 0.02, "fatol": 0.0, "maxfev": 40})
+        candidates = [best, res.x]
+    top = min(candidates, key=cost)
+    knobs = {kn.name: float(10.0 ** x) for kn, x in zip(k.knobs, top)}
+    return Tuned(name, knobs, cost(top), count[0])
