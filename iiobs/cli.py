@@ -66,20 +66,21 @@ def _warnings_to_stderr():
 def _cmd_run(args: argparse.Namespace) -> int:
     from .metrics import compare_q1
     from .plots import run_figures
-    from .scenario import arm_scenario, load_scenario, paper_scenario, resolve, simulate
+    from .scenario import resolve, simulate
 
     _require_positive("--duration", args.duration, "seconds")
-    if args.scenario:
-        scenario = load_scenario(args.scenario)
-    elif args.source:
-        scenario = arm_scenario(args.source)
-    else:
-        scenario = paper_scenario()
-    if args.realism is not None or args.seed is not None:
-        scenario = scenario.with_realism(args.realism, args.seed)
+    out = _output_dir(args.out)
+    scenario = _scenario_of(args)
+    if args.tuned:
+        from .scenario import parse_knobs
+        from .tune import check_not_tuned_on, load_tuned
+
+        doc = load_tuned(args.tuned)
+        check_not_tuned_on(doc, {scenario["robots"]["master"]}, {scenario.realism.preset},
+                           scenario.realism.seed, args.tuned)
+        scenario.knobs = parse_knobs(doc["knobs"], args.tuned)
     setup = resolve(scenario, slave_override=args.slave)
     feedbacks = ["state", "observer"] if args.feedback == "both" else [args.feedback]
-    out = Path(args.out)
     runs = {}
     with _warnings_to_stderr():
         for fb in feedbacks:
@@ -120,7 +121,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     with _warnings_to_stderr():
         rows = compare(entries, args.out, duration=args.duration, rate_hz=args.rate,
                        kx_cap=args.kx_cap, realism=tuple(args.realism), seed=args.seed,
-                       estimators=tuple(args.estimators))
+                       estimators=tuple(args.estimators), tuned=args.tuned)
     table = Path(args.out) / ("comparison.md" if args.realism == ["ideal"] else "realism.md")
     print(table.read_text(), end="")
     print(f"wrote {args.out}/comparison.csv, {table.name} and figures")
@@ -141,6 +142,135 @@ def _realism_line(r: dict) -> str:
                      f"{c['mean_burst']:.2g}), a packet held up to {1e3 * c['hold_max_s']:.3g} ms")
         parts.append(text + ";")
     return " ".join(parts)[:-1]
+
+
+def _cmd_tune(args: argparse.Namespace) -> int:
+    from .tune import tunable, tune_on_run, tuned_document
+
+    out = _output_dir(args.out)
+    names = args.estimators
+    if args.log:
+        return _tune_log(args, out, names)
+    _require_positive("--duration", args.duration, "seconds")
+    scenario = _scenario_of(args)
+    seed = args.seed if args.seed is not None else scenario.realism.seed
+    with _warnings_to_stderr():
+        found, source = tune_on_run(scenario, names, seed=seed, duration=args.duration,
+                                    progress=True, slave=args.slave)
+    doc = tuned_document(found, source)
+    lines = [f"Tuned on {source['scenario']} ({source['master']} / {source['slave']}), realism "
+             f"{source['realism']}, seed {seed}, {source['duration']:g} s of state feedback; "
+             "RMS velocity error of the master's estimator over joints after 0.5 s.", "",
+             "| estimator | knobs | training RMS (rad/s) | evaluations |", "|---|---|---|---|"]
+    lines += [f"| {n} | {_knobs(t.knobs)} | {t.rms:.4g} | {t.evaluations} |"
+              for n, t in found.items()]
+    skipped = [n for n in names if n not in tunable(names)]
+    if skipped:
+        lines += ["", f"No knobs to tune: {', '.join(skipped)}."]
+    return _write_tuning(out, doc, lines)
+
+
+def _tune_log(args: argparse.Namespace, out: Path, names) -> int:
+    from .bounds import estimate_bounds
+    from .estimators.tuning import Trajectory, local_polynomial_derivative
+    from .robot import load_robot
+    from .tune import tune_on_log
+
+    if not args.robot:
+        raise IiobsError("--log needs --robot (the URDF or name of the logged arm)")
+    data = _load_log(Path(args.log))
+    robot = load_robot(args.robot, locked_joints=args.lock)
+    if data["q"].shape[1] != robot.nv:
+        raise IiobsError(f"{args.log}: q has {data['q'].shape[1]} columns, {robot.name} has "
+                         f"nv = {robot.nv}")
+    traj = Trajectory.from_log(data["t"], data["q"], data["tau"],
+                               data.get("dq", np.zeros_like(data["q"])), str(args.log))
+    train_until = args.train_until
+    if train_until is None:
+        train_until = float(traj.t[0] + 0.7 * (traj.t[-1] - traj.t[0]))
+    references = {"zero_phase": local_polynomial_derivative(traj.t, traj.y)}
+    if "dq" in data:
+        references = {"logged_dq": traj.reference, **references}
+    observer = {"bounds": estimate_bounds(robot), "cr": 1.0, "kr": 5.0, "eps": 0.1,
+                "alpha": 4.0, "k": 20.0, "kx_max": None}
+    with _warnings_to_stderr():
+        rows, doc = tune_on_log(traj, robot, [n for n in names if n != "state"], train_until,
+                                observer, references, progress=True)
+    refs = list(references)
+    lines = [f"`{args.log}` on {robot.name} (nv = {robot.nv}): {traj.t.size} samples after "
+             f"dropping stale ones; tuned on t < {train_until:g} s, evaluated on "
+             f"t >= {train_until:g} s (each estimator run causally over the whole log). RMS over "
+             "joints and samples, and the 99th percentile of |error| (rad/s). References: "
+             + ", ".join(refs) + " (zero_phase: local quadratic over +-10 samples).", "",
+             "| estimator | knobs | training RMS | "
+             + " | ".join(f"RMS vs {r} | p99 vs {r}" for r in refs) + " |",
+             "|---|---|---|" + "---|---|" * len(refs)]
+    for r in rows:
+        lines.append(f"| {r['estimator']} | {_knobs(r['knobs'])} | {r['train_rms']:.4g} | "
+                     + " | ".join(f"{r[f'rms_{x}']:.4g} | {r[f'p99_{x}']:.4g}" for x in refs)
+                     + " |")
+    doc["evaluation"] = rows
+    return _write_tuning(out, doc, lines)
+
+
+def _knobs(knobs: dict) -> str:
+    return ", ".join(f"{k} = {v:.4g}" for k, v in knobs.items()) or "(none)"
+
+
+def _write_tuning(out: Path, doc: dict, lines: list[str]) -> int:
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "tuned.json").write_text(json.dumps(doc, indent=2, default=_json_default))
+    (out / "tuning.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    print(f"wrote {out}/tuned.json and tuning.md")
+    return 0
+
+
+def _load_log(path: Path) -> dict:
+    if not path.is_file():
+        raise IiobsError(f"{path}: no such log file")
+    try:
+        with np.load(path) as npz:
+            data = {k: np.asarray(npz[k], float) for k in npz.files}
+    except (OSError, ValueError) as exc:
+        raise IiobsError(f"{path}: not an NPZ log ({exc})") from None
+    for key in ("t", "q", "tau"):
+        if key not in data:
+            raise IiobsError(f"{path}: no array '{key}' (a log needs t, q, tau; dq optional)")
+    n = data["t"].size
+    for key in ("q", "tau", "dq"):
+        if key in data and (data[key].ndim != 2 or data[key].shape[0] != n):
+            raise IiobsError(f"{path}: '{key}' must be {n} rows (one per time stamp), got shape "
+                             f"{data[key].shape}")
+    bad = [k for k, v in data.items() if not np.all(np.isfinite(v))]
+    if bad:
+        row = int(np.flatnonzero(~np.all(np.isfinite(data[bad[0]].reshape(n, -1)), axis=1))[0])
+        raise IiobsError(f"{path}: '{bad[0]}' is not finite at row {row}")
+    back = np.flatnonzero(np.diff(data["t"]) <= 0)
+    if back.size:
+        raise IiobsError(f"{path}: time does not increase at row {int(back[0]) + 1}")
+    return data
+
+
+def _output_dir(path: str) -> Path:
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise IiobsError(f"{out}: exists and is not a folder")
+    return out
+
+
+def _scenario_of(args: argparse.Namespace):
+    from .scenario import arm_scenario, load_scenario, paper_scenario
+
+    if args.scenario:
+        scenario = load_scenario(args.scenario)
+    elif args.source:
+        scenario = arm_scenario(args.source)
+    else:
+        scenario = paper_scenario()
+    if args.realism is not None or args.seed is not None:
+        scenario = scenario.with_realism(args.realism, args.seed)
+    return scenario
 
 
 def _round(x: float | None) -> float | None:
@@ -200,8 +330,27 @@ def build_parser() -> argparse.ArgumentParser:
                         "and the paper's observer, the default)")
     p.add_argument("--duration", type=float, help="simulated seconds (default: the scenario's)")
     _realism_options(p, several=False)
+    p.add_argument("--tuned", help="estimator knobs from a tuned.json of 'iiobs tune'")
     p.add_argument("--out", default="out", help="output folder (default: out/)")
     p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser("tune", help="tune every estimator's knobs on a training run or a log")
+    p.add_argument("source", nargs="?", help="robot for master and slave (default: the paper's)")
+    p.add_argument("--slave", help="a different slave robot (same nv)")
+    p.add_argument("--scenario", help="scenario TOML file")
+    p.add_argument("--duration", type=float,
+                   help="training run length (s; default and at most 10)")
+    _realism_options(p, several=False)
+    p.add_argument("--log", help="an NPZ log (arrays t, q, tau, optional dq) to tune on instead")
+    p.add_argument("--robot", help="with --log: the logged arm (URDF path or name)")
+    p.add_argument("--lock", nargs="*", default=[], metavar="JOINT", help="with --log: joints "
+                                                                            "to lock")
+    p.add_argument("--train-until", type=float, help="with --log: tune on t < T, evaluate on "
+                                                     "the rest (default: 70 %% of the log)")
+    p.add_argument("--estimators", nargs="+", choices=list(KINDS), default=list(KINDS),
+                   metavar="NAME", help="which (default: all)")
+    p.add_argument("--out", default="out/tune", help="output folder (default: out/tune)")
+    p.set_defaults(func=_cmd_tune)
 
     p = sub.add_parser("compare", help="observer vs state feedback vs finite differences on arms")
     p.add_argument("sources", nargs="*", help="robots, each as master and slave")
@@ -214,6 +363,8 @@ def build_parser() -> argparse.ArgumentParser:
     _realism_options(p, several=True)
     p.add_argument("--estimators", nargs="+", choices=list(KINDS), default=list(KINDS),
                    metavar="NAME", help=f"which (default: all of {', '.join(KINDS)})")
+    p.add_argument("--tuned", help="estimator knobs from a tuned.json of 'iiobs tune' (default: "
+                                   "tune each arm on a training run with the next seed)")
     p.add_argument("--out", default="out/compare", help="output folder")
     p.set_defaults(func=_cmd_compare)
 

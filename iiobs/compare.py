@@ -8,13 +8,14 @@ under each asked realism preset (``ideal`` by default; see :mod:`iiobs.realism`)
 from __future__ import annotations
 
 import csv
+import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
 from .errors import IiobsError
-from .scenario import FEEDBACKS, arm_scenario, resolve, simulate
+from .scenario import FEEDBACKS, arm_scenario, parse_knobs, resolve, simulate
 from .teleop import TeleopResult
 
 COLUMNS = ("robot", "nv", "realism", "estimator", "rate_hz", "lam1", "lam2", "c", "kx_min", "kx_max",
@@ -107,13 +108,22 @@ def realism_table(rows: list[dict]) -> str:
 def compare(entries: list[tuple[str, str | None]], out: str | Path, duration: float | None = None,
             rate_hz: float | None = None, kx_cap: bool = False, progress: bool = True,
             realism: tuple[str, ...] = ("ideal",), seed: int | None = None,
-            estimators: tuple[str, ...] = FEEDBACKS) -> list[dict]:
+            estimators: tuple[str, ...] = FEEDBACKS, tuned: str | Path | None = None,
+            tune: bool = True) -> list[dict]:
     """Run every arm with every estimator under every realism preset; write comparison.csv/.md
-    (and realism.md when presets other than ideal ran) and figures to ``out``. Every setup is
-    resolved before the first run, so bad input stops it before any simulation."""
+    (and realism.md when presets other than ideal ran), tuned.json and figures to ``out``.
+
+    No estimator runs at an arbitrary setting: its knobs come from ``tuned`` (a file of
+    ``iiobs tune``, refused if it was tuned on this seed) or, by default, from tuning on a
+    training run of the same arm and preset with the next seed (``tune = False``: the
+    registry's defaults, for tests of the machinery). Every setup is resolved before the first
+    run, so bad input stops it before any simulation.
+    """
     from .plots import compare_figures
+    from .tune import check_not_tuned_on, load_tuned, tune_on_run, tuned_document
 
     out = Path(out)
+    doc = load_tuned(tuned) if tuned is not None else None
     setups = []
     for preset in realism:
         for master, slave in entries:
@@ -123,18 +133,29 @@ def compare(entries: list[tuple[str, str | None]], out: str | Path, duration: fl
             if kx_cap:
                 scenario.values["observer"]["kx_max"] = "rate"
             label = master if slave is None else f"{master}->{slave}"
+            if doc is not None:
+                check_not_tuned_on(doc, {Path(master).stem}, realism, scenario.realism.seed,
+                                   str(tuned))
+                scenario.knobs = parse_knobs(doc["knobs"], str(tuned))
             if progress:
                 print(f"[{label}, {preset}] resolving (bounds from the model)...", file=sys.stderr,
                       flush=True)
-            setups.append((preset, label, resolve(scenario, slave_override=slave)))
-    rows, per_preset = [], {}
-    for preset, label, setup in setups:
+            setups.append((preset, label, slave, resolve(scenario, slave_override=slave)))
+    rows, per_preset, knobs = [], {}, {}
+    for preset, label, slave, setup in setups:
+        if doc is None and tune:
+            sc = setup.scenario
+            found, source = tune_on_run(sc, estimators, seed=sc.realism.seed + 1,
+                                        duration=duration, progress=progress, slave=slave)
+            sc.knobs = {n: t.knobs for n, t in found.items()}
+            knobs.setdefault(label, {})[preset] = tuned_document(found, source)
         runs = {}
         for fb in estimators:
             runs[fb] = simulate(setup, fb, duration=duration, progress=progress)
             rows.append(_row(label, runs[fb], setup.scenario["control"]["rate_hz"]))
         per_preset.setdefault(preset, {})[label] = runs
     write_tables(rows, out)
+    (out / "tuned.json").write_text(json.dumps(knobs if doc is None else doc, indent=2))
     if set(realism) != {"ideal"}:
         (out / "realism.md").write_text(realism_table(rows))
     for preset, per_arm in per_preset.items():

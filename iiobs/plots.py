@@ -35,8 +35,8 @@ def _shade_contact(ax, result: TeleopResult) -> None:
 
 
 def positions(runs: dict[str, TeleopResult], path: Path, joint: int, title: str) -> Path:
-    """Figure 1: q_m and q_s of one joint, for state feedback, the observer and finite
-    differences (the other estimators' curves lie on these)."""
+    """Figure 1: q_m and q_s of one joint, for each feedback; with several, only state
+    feedback, the observer and finite differences (the others' curves lie on these)."""
     fig, ax = plt.subplots(figsize=(8, 4.5))
     styles = {"state": ("C0", "C1", "-"), "observer": ("C2", "C3", "--"),
               "finite_difference": ("C4", "C5", ":")}
@@ -45,7 +45,9 @@ def positions(runs: dict[str, TeleopResult], path: Path, joint: int, title: str)
     tag = {"state": "s", "observer": "o", "finite_difference": "fd"}
     for name, res in runs.items():
         if name not in styles:
-            continue
+            if len(runs) > 1:
+                continue
+            styles[name], tag[name] = ("C6", "C7", "-"), name[:3]
         cm, cs, ls = styles[name]
         ax.plot(res.t, res["q_master"][:, joint], color=cm, ls=ls, lw=1.6,
                 label=f"master $q^{{{tag[name]}}}_{{m{joint + 1}}}$ ({name})")

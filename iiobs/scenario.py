@@ -147,8 +147,11 @@ class Scenario:
         table = dict(self.realism_table)
         if seed is not None:
             table["seed"] = seed
-        realism = realism_from_table(table, self.source, preset=preset)
-        return replace(self, values=copy.deepcopy(self.values), realism=realism)
+        if preset is not None:
+            table["preset"] = preset
+        realism = realism_from_table(table, self.source)
+        return replace(self, values=copy.deepcopy(self.values), realism=realism,
+                       realism_table=table, knobs=copy.deepcopy(self.knobs))
 
 
 def parse_scenario(data: dict, source: str) -> Scenario:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -244,3 +245,57 @@ def test_phases_split_the_run_at_contact_changes():
     hit = res.t[masks["transition"]]
     assert hit.size and hit.min() == pytest.approx(res.metrics["contact_time"], abs=2e-3)
     assert res.metrics["est_error_rms_transition"] > res.metrics["est_error_rms_free"]
+
+
+def test_cli_tune_then_run_and_compare_refuse_the_training_seed(tmp_path, capsys):
+    out = tmp_path / "tune"
+    assert main(["tune", "--realism", "typical", "--seed", "5", "--duration", "1.5",
+                 "--estimators", "finite_difference", "levant", "observer", "--out",
+                 str(out)]) == 0
+    doc = json.loads((out / "tuned.json").read_text())
+    assert set(doc["knobs"]) == {"finite_difference", "levant"}
+    assert doc["source"]["seed"] == 5 and doc["source"]["realism"] == "typical"
+    assert "No knobs to tune: observer." in (out / "tuning.md").read_text()
+    capsys.readouterr()
+    assert main(["run", "--realism", "typical", "--seed", "5", "--tuned", str(out / "tuned.json"),
+                 "--duration", "0.5", "--out", str(tmp_path / "r")]) == 2
+    assert "evaluate on another --seed" in capsys.readouterr().err
+    assert main(["run", "--realism", "typical", "--seed", "6", "--tuned", str(out / "tuned.json"),
+                 "--feedback", "levant", "--duration", "0.5", "--out", str(tmp_path / "r")]) == 0
+
+
+def test_cli_tune_on_a_log_and_bad_logs(tmp_path, capsys):
+    from iiobs.scenario import paper_scenario
+
+    res = simulate(resolve(paper_scenario().with_realism("harsh")), "state", duration=2.0)
+    log = tmp_path / "log.npz"
+    np.savez(log, t=res.t, q=res["y_master"], tau=res["u_master"], dq=res["qd_master"])
+    out = tmp_path / "out"
+    assert main(["tune", "--log", str(log), "--robot", "planar_2dof", "--train-until", "1.2",
+                 "--estimators", "finite_difference", "kinematic_kalman", "--out",
+                 str(out)]) == 0
+    doc = json.loads((out / "tuned.json").read_text())
+    rows = {r["estimator"]: r for r in doc["evaluation"]}
+    assert rows["kinematic_kalman"]["rms_logged_dq"] < 0.5
+    bad = tmp_path / "bad.npz"
+    for arrays, text in (({"t": res.t, "q": res["y_master"]}, "no array 'tau'"),
+                         ({"t": res.t[::-1], "q": res["y_master"], "tau": res["u_master"]},
+                          "time does not increase at row 1"),
+                         ({"t": res.t, "q": res["y_master"][:, :1], "tau": res["u_master"]},
+                          "q has 1 columns, planar_2dof has nv = 2")):
+        np.savez(bad, **arrays)
+        capsys.readouterr()
+        assert main(["tune", "--log", str(bad), "--robot", "planar_2dof", "--out",
+                     str(tmp_path / "o2")]) == 2
+        err = capsys.readouterr().err
+        assert text in err and err.count("\n") == 1
+
+
+def test_local_polynomial_derivative_is_exact_on_quadratics():
+    from iiobs.estimators.tuning import local_polynomial_derivative
+
+    rng = np.random.default_rng(0)
+    t = np.cumsum(rng.uniform(0.8e-3, 1.6e-3, 200))
+    q = np.stack([1 + 2 * t - 3 * t**2, 0.5 * t**2], axis=1)
+    np.testing.assert_allclose(local_polynomial_derivative(t, q),
+                               np.stack([2 - 6 * t, t], axis=1), atol=1e-8)

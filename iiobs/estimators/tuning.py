@@ -152,3 +152,22 @@ def tune(name: str, robot: Robot, traj: Trajectory, observer: dict | None = None
     top = min(candidates, key=cost)
     knobs = {kn.name: float(10.0 ** x) for kn, x in zip(k.knobs, top)}
     return Tuned(name, knobs, cost(top), count[0])
+
+
+def local_polynomial_derivative(t: np.ndarray, q: np.ndarray, half_window: int = 10,
+                                degree: int = 2) -> np.ndarray:
+    """A non-causal reference velocity: at each sample, the slope of the least-squares
+    polynomial of ``degree`` through the 2 half_window + 1 samples around it (fewer at the
+    ends), in the real time stamps. A quadratic over +-10 samples is the Panda log README's."""
+    t = np.asarray(t, float)
+    q = np.asarray(q, float).reshape(t.size, -1)
+    n, w = t.size, 2 * half_window + 1
+    if n < w:
+        raise IiobsError(f"a local polynomial over {w} samples needs at least {w} samples")
+    starts = np.clip(np.arange(n) - half_window, 0, n - w)
+    idx = starts[:, None] + np.arange(w)
+    dt = t[idx] - t[:, None]  # time relative to the sample, so the slope is coefficient 1
+    V = dt[:, :, None] ** np.arange(degree + 1)
+    normal = np.einsum("nwi,nwj->nij", V, V)
+    rhs = np.einsum("nwi,nwk->nik", V, q[idx])
+    return np.linalg.solve(normal, rhs)[:, 1, :]

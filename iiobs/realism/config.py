@@ -239,13 +239,11 @@ def _build(cls, table: dict, where: str, source: str):
         raise IiobsError(f"{source}: {exc}") from None
 
 
-def realism_from_table(table: dict | None, source: str = "realism",
-                       preset: str | None = None) -> Realism:
-    """A [realism] table (as read from TOML): ``preset`` gives the starting values (``preset``
-    argument first, then the table's key, then ideal), and each section's keys override them."""
+def realism_from_table(table: dict | None, source: str = "realism") -> Realism:
+    """A [realism] table (as read from TOML): its ``preset`` (default ideal) gives the starting
+    values, and each section's keys override them."""
     table = dict(table or {})
-    preset = preset or table.pop("preset", "ideal")
-    table.pop("preset", None)
+    preset = table.pop("preset", "ideal")
     if preset not in PRESETS:
         raise IiobsError(f"{source}: unknown realism preset '{preset}' (choose from "
                          f"{', '.join(PRESET_NAMES)})")
