@@ -130,6 +130,29 @@ def realism_costs(seconds: float) -> list[dict]:
     return rows
 
 
+def estimator_costs(names, number: int, repeat: int) -> list[dict]:
+    """Per-step cost of every estimator at its default knobs, against one Python ABA call."""
+    from .estimators import ESTIMATORS, build
+
+    rows = []
+    for name, locked in names:
+        robot = load_robot(name, locked_joints=locked)
+        rng = np.random.default_rng(0)
+        y = robot.q_reference + 0.05 * rng.standard_normal(robot.nv)
+        u = robot.gravity(y) + 0.1  # non-zero: see step_costs
+        cfg, v = robot.configuration(y), 0.05 * np.ones(robot.nv)
+        m, d = robot.model, robot.data
+        row = {"robot": name, "nv": robot.nv,
+               "aba": _median_us(lambda: pin.aba(m, d, cfg, v, u), number, repeat)}
+        observer = {"bounds": _quick_bounds(robot, y)}
+        for kind in ESTIMATORS:
+            est = build(kind, robot, {}, observer, rate_hz=1000.0)
+            est.reset(y, xh0=v)
+            row[kind] = _median_us(lambda: est.step(y, u, 1e-3), number, repeat)
+        rows.append(row)
+    return rows
+
+
 def bounds_times(names) -> list[dict]:
     rows = []
     for name, locked in names:
@@ -311,11 +334,14 @@ def run(out: Path, quick: bool = False) -> str:
                            ("talos_arm", [])] + [(f"chain_{n}", []) for n in (2, 5, 10, 20)])
     print("real-time factors...", file=sys.stderr, flush=True)
     rtf = realtime_factors(2.0 if quick else 10.0)
+    print("estimators...", file=sys.stderr, flush=True)
+    est = estimator_costs([("planar_2dof", []), ("panda", PANDA_FINGERS), ("chain_20", [])],
+                          number // 4, repeat)
     print("realism layer...", file=sys.stderr, flush=True)
     real = realism_costs(0.5 if quick else 3.0)
     print("memory of a long run...", file=sys.stderr, flush=True)
     mem = memory(60.0 if quick else 600.0, 10)
-    text = report(rows, btimes, rtf, mem, cpp_note, real)
+    text = report(rows, btimes, rtf, mem, cpp_note, real, est)
     out.mkdir(parents=True, exist_ok=True)
     (out / "RESULTS.md").write_text(text)
     _plot(rows, out / "cost_vs_n.png")
@@ -326,7 +352,7 @@ def _f(x, fmt="{:.2f}") -> str:
     return "n/a" if x is None else fmt.format(x)
 
 
-def report(rows, btimes, rtf, mem, cpp_note, real) -> str:
+def report(rows, btimes, rtf, mem, cpp_note, real, est=()) -> str:
     cpu = platform.processor() or platform.machine()
     try:
         model = next(line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
@@ -375,6 +401,17 @@ def report(rows, btimes, rtf, mem, cpp_note, real) -> str:
               "|---|---|---|---|"]
     lines += [f"| {r['scenario']} | {r['plant_dt'] * 1e3:.2f} | {r['integrator']} | "
               f"{r['realtime_factor']:.1f} |" for r in rtf]
+    if est:
+        from .estimators import ESTIMATORS
+
+        lines += ["", "## Per-step cost of every estimator (default knobs)", "",
+                  "Microseconds per `step`, and in brackets the ratio to one `pinocchio.aba` "
+                  "Python call on the same model in this run.", "",
+                  "| robot | nv | aba (us) | " + " | ".join(ESTIMATORS) + " |",
+                  "|---|---|---|" + "---|" * len(ESTIMATORS)]
+        lines += [f"| {r['robot']} | {r['nv']} | {r['aba']:.2f} | "
+                  + " | ".join(f"{r[k]:.2f} ({r[k] / r['aba']:.1f})" for k in ESTIMATORS) + " |"
+                  for r in est]
     lines += ["", "## Cost of the realism layer (observer feedback, RK4 plant at 0.5 ms)", "",
               "Sensors (noise, quantization, jitter, stale and dropped samples, torque errors), "
               "perturbed plants with friction, and packet channels, against the ideal step of "
