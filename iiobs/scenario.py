@@ -26,7 +26,7 @@ from .environment import HumanForce, Wall
 from .errors import IiobsError
 from .estimators import KINDS, FrictionCompensated, build, check_knobs
 from .metrics import run_metrics
-from .realism import PRESET_NAMES, Realism, perturbed_plant, realism_from_table, resolve_friction
+from .realism import Realism, realism_from_table, realize, resolve_friction
 from .robot import Robot, load_robot
 from .schema import (BOOL, OPT_STR, POS, REQUIRED, STR, VEC3, is_num, num_or, num_vec_or,
                      section, vec_or)
@@ -299,8 +299,7 @@ def _check_realism(realism: Realism, robots: dict[str, Robot], source: str) -> N
         return
     for role, robot in robots.items():
         try:
-            perturbed_plant(robot, realism.plant, np.random.default_rng(realism.seed))
-            resolve_friction(realism.friction, robot, f"[realism.friction] {role}")
+            realize(realism, robot, role)
             model_friction(realism, robot, f"[realism.model_friction] {role}")
         except IiobsError as exc:
             raise IiobsError(f"{source}: {exc}") from None

@@ -30,7 +30,7 @@ from .environment import HumanForce, Wall
 from .errors import IiobsError
 from .estimators import VelocityEstimator, check_vector
 from .friction import FrictionModel
-from .realism import JointSensor, PacketChannel, Realism, perturbed_plant, resolve_friction
+from .realism import JointSensor, PacketChannel, Realism, realize, stream
 from .robot import Robot
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -47,15 +47,6 @@ def require_same_nv(master: Robot, slave: Robot) -> None:
             f"master {master.name} has nv = {master.nv} but slave {slave.name} has nv = "
             f"{slave.nv}: joint-space P+d coupling needs the same number of joints"
         )
-
-
-#: Random streams of a seed: one per perturbed plant, sensor and channel.
-_STREAMS = {"plant_master": 0, "plant_slave": 1, "sensor_master": 2, "sensor_slave": 3,
-            "channel_master": 4, "channel_slave": 5}
-
-
-def _rng(seed: int, stream: str) -> np.random.Generator:
-    return np.random.default_rng([seed, _STREAMS[stream]])
 
 
 class _Side:
@@ -172,18 +163,13 @@ class Teleoperator:
         self.measure_interaction = measure_interaction
         self.gravity_compensation = gravity_compensation
         self.realism = realism if realism is not None and not realism.is_ideal else None
-        plants, frictions = {}, {}
-        for role, robot in (("master", master), ("slave", slave)):
-            plants[role], frictions[role] = None, None
-            if self.realism is not None:
-                plants[role] = perturbed_plant(robot, self.realism.plant,
-                                               _rng(self.realism.seed, f"plant_{role}"))
-                frictions[role] = resolve_friction(self.realism.friction, robot,
-                                                   f"{role} {robot.name}")
+        ideal = (None, None)
         self.master = _Side(master, estimator_master, k_m, human.frame if human else None,
-                            plants["master"], frictions["master"])
+                            *(ideal if self.realism is None else realize(self.realism, master,
+                                                                         "master")))
         self.slave = _Side(slave, estimator_slave, k_s, wall.frame if wall else None,
-                           plants["slave"], frictions["slave"])
+                           *(ideal if self.realism is None else realize(self.realism, slave,
+                                                                        "slave")))
         self._no_torque = np.zeros(self.nv)
         self._no_torque.flags.writeable = False
         self.gain_check: GainCheck = check_gains(
@@ -258,10 +244,11 @@ class Teleoperator:
         if dt is not None:
             side.estimator.step(side.sensor.y, u, dt, x_true=v)
 
-    def _channel(self, profile: DelayProfile, initial: np.ndarray, stream: str):
+    def _channel(self, profile: DelayProfile, initial: np.ndarray, name: str):
         if self.realism is None or self.realism.channel.is_ideal:
             return DelayChannel(profile, initial)
-        return PacketChannel(profile, initial, self.realism.channel, _rng(self.realism.seed, stream))
+        return PacketChannel(profile, initial, self.realism.channel,
+                             stream(self.realism.seed, name))
 
     # ---- simulation --------------------------------------------------------------------
     def simulate(
@@ -315,7 +302,7 @@ class Teleoperator:
             sensor_spec = self.realism.sensor
         for side, role, q, v in ((m, "master", qm, vm), (s, "slave", qs, vs)):
             side.sensor = None if sensor_spec is None else JointSensor(
-                sensor_spec, n, control_dt, _rng(self.realism.seed, f"sensor_{role}"))
+                sensor_spec, n, control_dt, stream(self.realism.seed, f"sensor_{role}"))
             side.y = q if side.sensor is None else side.sensor.start(q, v)
         m.estimator.reset(m.y, **(init_master or {}))
         s.estimator.reset(s.y, **(init_slave or {}))

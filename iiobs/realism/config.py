@@ -10,10 +10,22 @@ import math
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
+import numpy as np
+
 from ..errors import IiobsError
 from ..schema import is_num
 
 PRESET_NAMES = ("ideal", "typical", "harsh")
+
+#: Random streams of a seed: one per perturbed plant, sensor and channel, so that each draw
+#: is the same whatever else is switched on.
+_STREAMS = {"plant_master": 0, "plant_slave": 1, "sensor_master": 2, "sensor_slave": 3,
+            "channel_master": 4, "channel_slave": 5}
+
+
+def stream(seed: int, name: str) -> np.random.Generator:
+    """The random generator of stream ``name`` (e.g. ``sensor_master``) for ``seed``."""
+    return np.random.default_rng([seed, _STREAMS[name]])
 
 
 def _rules_check(obj, rules: dict[str, tuple]) -> None:

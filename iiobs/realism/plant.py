@@ -16,7 +16,7 @@ import pinocchio as pin
 from ..errors import IiobsError
 from ..friction import FrictionModel
 from ..robot import Robot
-from .config import FrictionSpec, PlantSpec
+from .config import FrictionSpec, PlantSpec, Realism, stream
 
 #: Radius (m) of the solid sphere a payload is modelled as.
 PAYLOAD_RADIUS = 0.03
@@ -61,3 +61,10 @@ def resolve_friction(spec: FrictionSpec, robot: Robot, who: str) -> FrictionMode
     if spec.scale == "inertia":
         model = model.scaled(np.diag(robot.mass_matrix(robot.q_reference)))
     return model
+
+
+def realize(realism: Realism, robot: Robot, role: str) -> tuple[Robot, FrictionModel | None]:
+    """The plant simulated in place of ``robot`` (``role``: master or slave, which picks its
+    random stream) and its friction."""
+    plant = perturbed_plant(robot, realism.plant, stream(realism.seed, f"plant_{role}"))
+    return plant, resolve_friction(realism.friction, robot, f"[realism.friction] {role}")
