@@ -170,47 +170,165 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     return _write_tuning(out, doc, lines)
 
 
-def _tune_log(args: argparse.Namespace, out: Path, names) -> int:
+def _log_setup(args: argparse.Namespace):
+    """The log, its robot (width checked), trajectory, references and observer parameters."""
     from .bounds import estimate_bounds
-    from .estimators.tuning import Trajectory, local_polynomial_derivative
+    from .estimate import references, trajectory
+    from .logs import check_width, load_log
     from .robot import load_robot
-    from .tune import tune_on_log
 
     if not args.robot:
-        raise IiobsError("--log needs --robot (the URDF or name of the logged arm)")
-    data = _load_log(Path(args.log))
+        raise IiobsError("a log needs --robot (the URDF or name of the logged arm)")
+    log = load_log(args.log, time=args.time, q=args.q, tau=args.tau, velocity=args.velocity,
+                   skip_bad=args.skip_bad, side=args.side)
     robot = load_robot(args.robot, locked_joints=args.lock)
-    if data["q"].shape[1] != robot.nv:
-        raise IiobsError(f"{args.log}: q has {data['q'].shape[1]} columns, {robot.name} has "
-                         f"nv = {robot.nv}")
-    traj = Trajectory.from_log(data["t"], data["q"], data["tau"],
-                               data.get("dq", np.zeros_like(data["q"])), str(args.log))
+    check_width(log, robot)
+    traj, n_stale = trajectory(log, args.stale)
+    refs = references(traj, log.dq is not None)
+    observer = {"bounds": estimate_bounds(robot, margin=args.margin), "cr": 1.0, "kr": 5.0,
+                "eps": 0.1, "alpha": 4.0, "k": 20.0, "kx_max": None}
+    return log, robot, traj, n_stale, refs, observer
+
+
+def _log_summary(log, robot, traj, n_stale, args, refs) -> str:
+    from .estimate import DEGREE, HALF_WINDOW
+
+    stale = (f"{n_stale} stale samples dropped" if args.stale == "drop"
+             else f"{n_stale} stale samples kept")
+    if log.dt is not None:
+        stale = "a simulated run, replayed with the intervals its estimator was told"
+    names = {"logged": "the log's velocity columns",
+             "local_polynomial": f"a local polynomial of degree {DEGREE} over +-{HALF_WINDOW} "
+                                 "samples (non-causal)"}
+    return (f"`{log.source}` on {robot.name} (nv = {robot.nv}): {log.t.size} rows"
+            + (f" ({log.skipped_rows} bad rows skipped)" if log.skipped_rows else "")
+            + f", {stale}, {traj.t.size} samples fed to each estimator causally. References: "
+            + "; ".join(f"{k}: {names[k]}" for k in refs) + ". RMS over joints and samples, "
+            "and the 99th percentile of |error| (rad/s).")
+
+
+def _tune_log(args: argparse.Namespace, out: Path, names) -> int:
+    from .tune import tune_on_log
+
+    log, robot, traj, n_stale, refs, observer = _log_setup(args)
     train_until = args.train_until
     if train_until is None:
         train_until = float(traj.t[0] + 0.7 * (traj.t[-1] - traj.t[0]))
-    references = {"zero_phase": local_polynomial_derivative(traj.t, traj.y)}
-    if "dq" in data:
-        references = {"logged_dq": traj.reference, **references}
-    observer = {"bounds": estimate_bounds(robot), "cr": 1.0, "kr": 5.0, "eps": 0.1,
-                "alpha": 4.0, "k": 20.0, "kx_max": None}
     with _warnings_to_stderr():
         rows, doc = tune_on_log(traj, robot, [n for n in names if n != "state"], train_until,
-                                observer, references, progress=True)
-    refs = list(references)
-    lines = [f"`{args.log}` on {robot.name} (nv = {robot.nv}): {traj.t.size} samples after "
-             f"dropping stale ones; tuned on t < {train_until:g} s, evaluated on "
-             f"t >= {train_until:g} s (each estimator run causally over the whole log). RMS over "
-             "joints and samples, and the 99th percentile of |error| (rad/s). References: "
-             + ", ".join(refs) + " (zero_phase: local quadratic over +-10 samples).", "",
-             "| estimator | knobs | training RMS | "
-             + " | ".join(f"RMS vs {r} | p99 vs {r}" for r in refs) + " |",
-             "|---|---|---|" + "---|---|" * len(refs)]
+                                observer, refs)
+    lines = [_log_summary(log, robot, traj, n_stale, args, refs) + f" Tuned on t < "
+             f"{train_until:g} s against {next(iter(refs))}, evaluated on t >= {train_until:g} s.",
+             "", "| estimator | knobs | reference | training RMS | RMS | p99 |",
+             "|---|---|---|---|---|---|"]
     for r in rows:
-        lines.append(f"| {r['estimator']} | {_knobs(r['knobs'])} | {r['train_rms']:.4g} | "
-                     + " | ".join(f"{r[f'rms_{x}']:.4g} | {r[f'p99_{x}']:.4g}" for x in refs)
-                     + " |")
+        train = "" if r["train_rms"] is None else f"{r['train_rms']:.4g}"
+        lines.append(f"| {r['estimator']} | {_knobs(r['knobs'])} | {r['reference']} | {train} | "
+                     f"{r['rms']:.4g} | {r['p99']:.4g} |")
     doc["evaluation"] = rows
     return _write_tuning(out, doc, lines)
+
+
+def _cmd_estimate(args: argparse.Namespace) -> int:
+    from .estimate import evaluate, tune_knobs, write_report
+    from .friction import load_friction
+
+    out = _output_dir(args.out)
+    _require_positive("--settle", args.settle, "seconds")
+    log, robot, traj, n_stale, refs, observer = _log_setup(args)
+    friction = offset = None
+    if args.friction:
+        friction, offset = load_friction(args.friction, robot.nv)
+    names = [n for n in args.estimators if n != "state"]
+    start = traj.t[0] + args.settle
+    knobs: dict = {}
+    note = "knobs at their defaults"
+    if args.tuned:
+        from .tune import load_tuned
+
+        knobs = _checked_knobs(load_tuned(args.tuned)["knobs"], args.tuned)
+        note = f"knobs from {args.tuned}"
+    if args.train_until is not None:
+        with _warnings_to_stderr():
+            tuned = tune_knobs(traj, robot, names, observer, args.train_until, friction, offset,
+                               settle=args.settle)
+        knobs = {n: t.knobs for n, t in tuned.items()}
+        start = max(start, args.train_until)
+        note = f"knobs tuned on t < {args.train_until:g} s, scored on t >= {args.train_until:g} s"
+    mask = traj.t >= start
+    if not mask.any():
+        raise IiobsError(f"{log.source}: no samples to score after t = {start:g} s")
+    with _warnings_to_stderr():
+        rows, estimates = evaluate(traj, robot, names, knobs, observer, refs, mask, friction,
+                                   offset, progress=True)
+    header = [_log_summary(log, robot, traj, n_stale, args, refs),
+              f"Scored after t = {start:g} s; {note}"
+              + (f"; model-based estimators told the friction of {args.friction}"
+                 if args.friction else "") + "."]
+    write_report(out, rows, estimates, traj, refs, mask, header)
+    print((out / "estimate.md").read_text(), end="")
+    print(f"wrote {out}/estimate.md, estimate.csv, estimates.npz and 2 figures")
+    return 0
+
+
+def _cmd_identify(args: argparse.Namespace) -> int:
+    from .estimate import trajectory
+    from .friction import save_friction
+    from .identify import identify, write_urdf
+    from .logs import check_width, load_log
+    from .robot import load_robot
+
+    out = Path(args.out)
+    if out.is_dir() or out.suffix.lower() != ".urdf":
+        raise IiobsError(f"--out {out}: give the path of the URDF file to write (NAME.urdf)")
+    if not out.resolve().parent.is_dir():
+        raise IiobsError(f"--out {out}: folder {out.resolve().parent} does not exist")
+    friction_path = out.with_suffix(".friction.json")
+    log = load_log(args.log, time=args.time, q=args.q, tau=args.tau, velocity=args.velocity,
+                   skip_bad=args.skip_bad, side=args.side)
+    robot = load_robot(args.robot, locked_joints=args.lock)
+    check_width(log, robot)
+    traj, n_stale = trajectory(log, args.stale)
+    result = identify(robot, traj, holdout=args.holdout, regularization=args.regularization,
+                      progress=True)
+    zeroed = write_urdf(result, out)
+    save_friction(friction_path, result.friction, result.offset)
+    lines = [f"`{log.source}` on {robot.name}: {traj.t.size} samples ({n_stale} stale "
+             f"{'dropped' if args.stale == 'drop' else 'kept'}); fitted on the first "
+             f"{100 * (1 - args.holdout):.0f} % ({result.samples_fit} samples used), torque RMS "
+             f"per joint (N m) on the held-back {100 * args.holdout:.0f} % "
+             f"({result.samples_held_back} samples); regularization {args.regularization:g}; "
+             f"{result.cost_evaluations} evaluations.", "",
+             "| joint | before (URDF) | after (identified) | fit part, after | viscous (N m s/rad) "
+             "| Coulomb (N m) | offset (N m) |", "|---|---|---|---|---|---|---|"]
+    for j, name in enumerate(robot.joint_names):
+        lines.append(f"| {name} | {result.rms_before[j]:.3f} | {result.rms_after[j]:.3f} | "
+                     f"{result.rms_fit[j]:.3f} | {result.friction.viscous[j]:.3g} | "
+                     f"{result.friction.coulomb[j]:.3g} | {result.offset[j]:.3g} |")
+    lines += ["", "| body | mass before (kg) | mass after (kg) |", "|---|---|---|"]
+    for j in range(robot.nv):
+        lines.append(f"| {robot.model.names[j + 1]} | {robot.model.inertias[j + 1].mass:.3f} | "
+                     f"{result.pi[j, 0]:.3f} |")
+    if zeroed:
+        lines += ["", f"Merged into the bodies above (mass 0 in the new file: load it with the "
+                      f"same --lock): {', '.join(zeroed)}."]
+    report = out.with_suffix(".md")
+    report.write_text("\n".join(lines) + "\n")
+    out.with_suffix(".identify.json").write_text(json.dumps({
+        "joints": robot.joint_names, "rms_before": result.rms_before.tolist(),
+        "rms_after": result.rms_after.tolist(), "rms_fit": result.rms_fit.tolist(),
+        "masses_before": [robot.model.inertias[j].mass for j in range(1, robot.model.njoints)],
+        "masses_after": result.pi[:, 0].tolist(), "merged_links": zeroed,
+        "holdout": args.holdout, "regularization": args.regularization}, indent=2))
+    print("\n".join(lines))
+    print(f"wrote {out}, {friction_path}, {report} and {out.with_suffix('.identify.json')}")
+    return 0
+
+
+def _checked_knobs(knobs: dict, where: str) -> dict:
+    from .scenario import parse_knobs
+
+    return parse_knobs(knobs, where)
 
 
 def _knobs(knobs: dict) -> str:
@@ -224,32 +342,6 @@ def _write_tuning(out: Path, doc: dict, lines: list[str]) -> int:
     print("\n".join(lines))
     print(f"wrote {out}/tuned.json and tuning.md")
     return 0
-
-
-def _load_log(path: Path) -> dict:
-    if not path.is_file():
-        raise IiobsError(f"{path}: no such log file")
-    try:
-        with np.load(path) as npz:
-            data = {k: np.asarray(npz[k], float) for k in npz.files}
-    except (OSError, ValueError) as exc:
-        raise IiobsError(f"{path}: not an NPZ log ({exc})") from None
-    for key in ("t", "q", "tau"):
-        if key not in data:
-            raise IiobsError(f"{path}: no array '{key}' (a log needs t, q, tau; dq optional)")
-    n = data["t"].size
-    for key in ("q", "tau", "dq"):
-        if key in data and (data[key].ndim != 2 or data[key].shape[0] != n):
-            raise IiobsError(f"{path}: '{key}' must be {n} rows (one per time stamp), got shape "
-                             f"{data[key].shape}")
-    bad = [k for k, v in data.items() if not np.all(np.isfinite(v))]
-    if bad:
-        row = int(np.flatnonzero(~np.all(np.isfinite(data[bad[0]].reshape(n, -1)), axis=1))[0])
-        raise IiobsError(f"{path}: '{bad[0]}' is not finite at row {row}")
-    back = np.flatnonzero(np.diff(data["t"]) <= 0)
-    if back.size:
-        raise IiobsError(f"{path}: time does not increase at row {int(back[0]) + 1}")
-    return data
 
 
 def _output_dir(path: str) -> Path:
@@ -306,6 +398,22 @@ def _seed(text: str) -> int:
     return int(text)
 
 
+def _log_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--robot", help="the logged arm (URDF path or name)")
+    p.add_argument("--lock", nargs="*", default=[], metavar="JOINT", help="joints to lock")
+    p.add_argument("--margin", type=float, default=0.05, help="bounds safety margin")
+    p.add_argument("--time", default="t", help="CSV time column (default: t)")
+    p.add_argument("--q", default="q*", help="CSV position columns, a glob (default: q*)")
+    p.add_argument("--tau", default="tau*", help="CSV torque columns, a glob (default: tau*)")
+    p.add_argument("--velocity", default="dq*",
+                   help="CSV velocity columns, a glob (default: dq*; optional)")
+    p.add_argument("--stale", choices=["drop", "keep"], default="drop",
+                   help="samples repeating the previous position exactly (default: drop)")
+    p.add_argument("--skip-bad", action="store_true", help="skip rows with non-finite values")
+    p.add_argument("--side", choices=["master", "slave"], default="master",
+                   help="for a run's NPZ (of 'iiobs run'): whose estimator inputs to take")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="iiobs",
@@ -341,10 +449,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float,
                    help="training run length (s; default and at most 10)")
     _realism_options(p, several=False)
-    p.add_argument("--log", help="an NPZ log (arrays t, q, tau, optional dq) to tune on instead")
-    p.add_argument("--robot", help="with --log: the logged arm (URDF path or name)")
-    p.add_argument("--lock", nargs="*", default=[], metavar="JOINT", help="with --log: joints "
-                                                                            "to lock")
+    p.add_argument("--log", help="a log (CSV or NPZ) to tune on instead of a run")
+    _log_options(p)
     p.add_argument("--train-until", type=float, help="with --log: tune on t < T, evaluate on "
                                                      "the rest (default: 70 %% of the log)")
     p.add_argument("--estimators", nargs="+", choices=list(KINDS), default=list(KINDS),
@@ -367,6 +473,32 @@ def build_parser() -> argparse.ArgumentParser:
                                    "tune each arm on a training run with the next seed)")
     p.add_argument("--out", default="out/compare", help="output folder")
     p.set_defaults(func=_cmd_compare)
+
+    p = sub.add_parser("estimate", help="run every estimator over a recorded log and score it")
+    p.add_argument("log", help="CSV (header row) or NPZ (t, q, tau, optional dq) log")
+    _log_options(p)
+    p.add_argument("--estimators", nargs="+", choices=list(KINDS), default=list(KINDS),
+                   metavar="NAME", help="which (default: all)")
+    p.add_argument("--tuned", help="knobs from a tuned.json of 'iiobs tune'")
+    p.add_argument("--train-until", type=float,
+                   help="tune the knobs on t < T and score on t >= T only")
+    p.add_argument("--friction", help="a friction file (of 'iiobs identify') for the "
+                                      "model-based estimators")
+    p.add_argument("--settle", type=float, default=0.5, help="seconds not scored at the start")
+    p.add_argument("--out", default="out/estimate", help="output folder")
+    p.set_defaults(func=_cmd_estimate)
+
+    p = sub.add_parser("identify", help="identify inertias, friction and torque offsets from a "
+                                        "log; write a new URDF")
+    p.add_argument("log", help="CSV (header row) or NPZ (t, q, tau) log")
+    _log_options(p)
+    p.add_argument("--out", required=True, help="the URDF to write (a friction file and a "
+                                                "report are written beside it)")
+    p.add_argument("--holdout", type=float, default=0.3,
+                   help="fraction at the end of the log held back for the report")
+    p.add_argument("--regularization", type=float, default=1e-2,
+                   help="weight pulling toward the URDF's inertias (0: none)")
+    p.set_defaults(func=_cmd_identify)
 
     # parsed by iiobs.bench itself (see main); listed here for --help
     sub.add_parser("bench", help="per-step cost benchmarks; writes benchmarks/RESULTS.md",

@@ -11,8 +11,10 @@ term has the sign of -v, so tau_f . v <= 0: friction only dissipates.
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from numba import njit
@@ -90,3 +92,30 @@ class FrictionModel:
         return {"viscous": self.viscous.tolist(), "coulomb": self.coulomb.tolist(),
                 "stiction": self.stiction.tolist(), "stribeck_velocity": self.stribeck_velocity,
                 "smoothing_velocity": self.smoothing_velocity}
+
+
+def save_friction(path, model: FrictionModel, offset: np.ndarray) -> None:
+    """A friction file: the model's coefficients and a torque offset per joint (N m), JSON."""
+    doc = {**model.as_dict(), "offset": np.asarray(offset, float).tolist()}
+    Path(path).write_text(json.dumps(doc, indent=2) + "\n")
+
+
+def load_friction(path, nv: int) -> tuple[FrictionModel, np.ndarray]:
+    """(friction model, torque offset) from a friction file of ``iiobs identify``."""
+    path = Path(path)
+    if not path.is_file():
+        raise IiobsError(f"{path}: no such friction file")
+    try:
+        doc = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise IiobsError(f"{path}: not JSON ({exc})") from None
+    if not isinstance(doc, dict):
+        raise IiobsError(f"{path}: not a friction file")
+    known = {"viscous", "coulomb", "stiction", "stribeck_velocity", "smoothing_velocity", "offset"}
+    unknown = sorted(set(doc) - known)
+    if unknown:
+        raise IiobsError(f"{path}: unknown key '{unknown[0]}' (allowed: {', '.join(sorted(known))})")
+    offset = np.asarray(doc.pop("offset", np.zeros(nv)), float)
+    if offset.shape != (nv,) or not np.all(np.isfinite(offset)):
+        raise IiobsError(f"{path}: offset must be {nv} finite numbers")
+    return FrictionModel.create(nv, who=str(path), **doc), offset

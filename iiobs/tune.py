@@ -15,8 +15,9 @@ from pathlib import Path
 import numpy as np
 
 from .errors import IiobsError
-from .estimators import KINDS, FrictionCompensated, build
-from .estimators.tuning import Trajectory, Tuned, replay, tune
+from .estimate import evaluate, tune_knobs
+from .estimators import KINDS, FrictionCompensated
+from .estimators.tuning import Trajectory, Tuned, tune
 from .scenario import Scenario, model_friction, observer_parameters, resolve, simulate
 
 #: Training runs are this long at most (s): contact and release happen within it on the
@@ -90,30 +91,17 @@ def check_not_tuned_on(doc: dict, robots, presets, seed: int, where: str) -> Non
 
 
 def tune_on_log(traj: Trajectory, robot, names, train_until: float, observer: dict,
-                references: dict[str, np.ndarray], settle: float = 0.5,
-                progress: bool = False) -> tuple[list[dict], dict]:
+                refs: dict[str, np.ndarray], settle: float = 0.5) -> tuple[list[dict], dict]:
     """Tune each of ``names`` on the log's t < train_until, then run it causally over the whole
-    log and score it on t >= train_until against each of ``references`` (name -> N x nv).
-    Returns (one row per estimator, the tuned-settings document)."""
-    train = traj.segment(stop=train_until)
+    log and score it on t >= train_until against each of ``refs`` (name -> N x nv). Returns
+    (one row per estimator and reference, the tuned-settings document)."""
     test = traj.t >= max(train_until, traj.t[0] + settle)
     if not test.any():
         raise IiobsError(f"{traj.source}: no samples after --train-until {train_until} s")
-    rows, tuned = [], {}
-    for name in names:
-        if progress:
-            print(f"  {name}...", file=sys.stderr, flush=True)
-        obs = observer if name.startswith("observer") else None
-        found = tune(name, robot, train, obs, settle=settle)
-        tuned[name] = found
-        estimate = replay(build(name, robot, found.knobs, obs, rate_hz=train.rate_hz), traj)
-        row = {"estimator": name, "knobs": found.knobs, "train_rms": found.rms}
-        for ref_name, ref in references.items():
-            err = estimate[test] - ref[test]
-            finite = bool(np.all(np.isfinite(err)))
-            row[f"rms_{ref_name}"] = float(np.sqrt(np.mean(err**2))) if finite else float("inf")
-            row[f"p99_{ref_name}"] = (float(np.percentile(np.abs(err), 99)) if finite
-                                      else float("inf"))
-        rows.append(row)
+    tuned = tune_knobs(traj, robot, names, observer, train_until, settle=settle)
+    rows, _ = evaluate(traj, robot, names, {n: t.knobs for n, t in tuned.items()}, observer,
+                       refs, test)
+    for row in rows:
+        row["train_rms"] = tuned[row["estimator"]].rms if row["estimator"] in tuned else None
     source = {"kind": "log", "file": traj.source, "train_until": train_until}
     return rows, tuned_document(tuned, source)

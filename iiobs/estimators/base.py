@@ -74,21 +74,28 @@ class TrueVelocity:
 
 
 class FrictionCompensated:
-    """A model-based estimator told of joint friction: it is given u + tau_f(xh), the friction
-    torque at its own last estimate, so that its model's f = M^-1(u + tau_f - C xh - g) includes
-    it. Everything else (r, sigma_hat, kx, ...) is the wrapped estimator's."""
+    """A model-based estimator told of joint friction and a torque sensor offset: it is given
+    u + tau_f(xh) - offset, with tau_f the friction torque at its own last estimate, so that
+    its model's f = M^-1(u + tau_f - offset - C xh - g) includes them. Everything else (r,
+    sigma_hat, kx, ...) is the wrapped estimator's."""
 
-    def __init__(self, inner: VelocityEstimator, friction) -> None:
-        if friction.nv != inner.nv:
+    def __init__(self, inner: VelocityEstimator, friction=None, offset=None) -> None:
+        if friction is not None and friction.nv != inner.nv:
             raise IiobsError(f"friction model has {friction.nv} joints, the estimator {inner.nv}")
         self.inner, self.friction = inner, friction
+        self.offset = None if offset is None else check_vector("torque offset", offset, inner.nv)
         self.name, self.nv = inner.name, inner.nv
 
     def reset(self, y0, xh0=None, **kwargs) -> None:
         self.inner.reset(y0, xh0, **kwargs)
 
     def step(self, y, u, dt, x_true=None) -> np.ndarray:
-        return self.inner.step(y, u + self.friction.torque(self.inner.xh), dt, x_true)
+        u = np.asarray(u, float)
+        if self.friction is not None:
+            u = u + self.friction.torque(self.inner.xh)
+        if self.offset is not None:
+            u = u - self.offset
+        return self.inner.step(y, u, dt, x_true)
 
     @property
     def xh(self) -> np.ndarray:

@@ -155,19 +155,24 @@ def tune(name: str, robot: Robot, traj: Trajectory, observer: dict | None = None
 
 
 def local_polynomial_derivative(t: np.ndarray, q: np.ndarray, half_window: int = 10,
-                                degree: int = 2) -> np.ndarray:
-    """A non-causal reference velocity: at each sample, the slope of the least-squares
-    polynomial of ``degree`` through the 2 half_window + 1 samples around it (fewer at the
-    ends), in the real time stamps. A quadratic over +-10 samples is the Panda log README's."""
+                                degree: int = 2, order: int = 1) -> np.ndarray:
+    """A non-causal reference: at each sample, the ``order``-th derivative (1: velocity, 2:
+    acceleration) of the least-squares polynomial of ``degree`` through the 2 half_window + 1
+    samples around it (fewer at the ends), in the real time stamps. A quadratic over +-10
+    samples is the Panda log README's velocity reference."""
     t = np.asarray(t, float)
     q = np.asarray(q, float).reshape(t.size, -1)
     n, w = t.size, 2 * half_window + 1
     if n < w:
         raise IiobsError(f"a local polynomial over {w} samples needs at least {w} samples")
+    if not 1 <= order <= degree:
+        raise IiobsError(f"derivative order {order} needs 1 <= order <= degree {degree}")
     starts = np.clip(np.arange(n) - half_window, 0, n - w)
     idx = starts[:, None] + np.arange(w)
-    dt = t[idx] - t[:, None]  # time relative to the sample, so the slope is coefficient 1
-    V = dt[:, :, None] ** np.arange(degree + 1)
+    dt = t[idx] - t[:, None]  # time relative to the sample: derivatives are coefficients
+    scale = float(np.median(np.abs(dt[:, -1]))) or 1.0  # conditioning of the normal equations
+    V = (dt / scale)[:, :, None] ** np.arange(degree + 1)
     normal = np.einsum("nwi,nwj->nij", V, V)
     rhs = np.einsum("nwi,nwk->nik", V, q[idx])
-    return np.linalg.solve(normal, rhs)[:, 1, :]
+    coef = np.linalg.solve(normal, rhs)[:, order, :]
+    return coef * math.factorial(order) / scale**order
