@@ -275,13 +275,14 @@ def test_cli_tune_on_a_log_and_bad_logs(tmp_path, capsys):
                  "--estimators", "finite_difference", "kinematic_kalman", "--out",
                  str(out)]) == 0
     doc = json.loads((out / "tuned.json").read_text())
-    rows = {r["estimator"]: r for r in doc["evaluation"]}
-    assert rows["kinematic_kalman"]["rms_logged_dq"] < 0.5
+    rows = {r["estimator"]: r for r in doc["evaluation"] if r["reference"] == "logged"}
+    assert rows["kinematic_kalman"]["rms"] < 0.5
     bad = tmp_path / "bad.npz"
     for arrays, text in (({"t": res.t, "q": res["y_master"]}, "no array 'tau'"),
                          ({"t": res.t[::-1], "q": res["y_master"], "tau": res["u_master"]},
                           "time does not increase at row 1"),
-                         ({"t": res.t, "q": res["y_master"][:, :1], "tau": res["u_master"]},
+                         ({"t": res.t, "q": res["y_master"][:, :1],
+                           "tau": res["u_master"][:, :1]},
                           "q has 1 columns, planar_2dof has nv = 2")):
         np.savez(bad, **arrays)
         capsys.readouterr()
