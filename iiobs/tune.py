@@ -1,9 +1,9 @@
 """Tuning every estimator of a scenario on a training run, and the tuned-settings file.
 
-The training run is the scenario under state feedback (so its trajectory does not depend on
-any estimator), logged at every control step, with its own realism seed; each estimator is
-tuned on what the master's estimator saw there (:mod:`iiobs.estimators.tuning`). Settings
-tuned on one seed are evaluated on others: :func:`check_not_tuned_on` refuses the same one.
+The training run is the scenario with its own realism seed; each estimator is tuned in its
+loop (:func:`tune_on_run`). Settings tuned on one seed are evaluated on others:
+:func:`check_not_tuned_on` refuses the same one. Logs are tuned open loop
+(:func:`tune_on_log`).
 """
 
 from __future__ import annotations
@@ -16,13 +16,13 @@ import numpy as np
 
 from .errors import IiobsError
 from .estimate import evaluate, tune_knobs
-from .estimators import KINDS, FrictionCompensated
-from .estimators.tuning import Trajectory, Tuned, tune
-from .scenario import Scenario, model_friction, observer_parameters, resolve, simulate
+from .estimators import KINDS
+from .estimators.tuning import Trajectory, Tuned, search
+from .scenario import Scenario, resolve, simulate
 
-#: Training runs are this long at most (s): contact and release happen within it on the
-#: default scenarios.
-TRAINING_SECONDS = 10.0
+#: Training runs are this long at most (s): each candidate setting is one such run, and the
+#: default scenarios' first contact happens within it.
+TRAINING_SECONDS = 6.0
 
 
 def tunable(names) -> list[str]:
@@ -32,30 +32,34 @@ def tunable(names) -> list[str]:
 
 def tune_on_run(scenario: Scenario, names, seed: int, duration: float | None = None,
                 progress: bool = False, slave: str | None = None) -> tuple[dict[str, Tuned], dict]:
-    """Tune each of ``names`` on a training run of ``scenario`` with realism seed ``seed``.
+    """Tune each of ``names`` in the loop of a training run of ``scenario`` with realism seed
+    ``seed``: every candidate setting is a closed-loop run with that estimator, scored by the
+    RMS velocity error of the master's estimate after 0.5 s (a diverged run is infinitely
+    bad). Open-loop replay on a state-feedback run picks settings whose lag destabilises the
+    delayed P+d loop (measured: ur5 and panda under typical realism), so it is not used here.
     Returns ({name: Tuned}, the training run's description)."""
     sc = scenario.with_realism(seed=seed)
-    sc.values["control"]["log_every"] = 1
     setup = resolve(sc, slave_override=slave)
     duration = min(duration or sc[""]["duration"], TRAINING_SECONDS)
-    run = simulate(setup, "state", duration=duration)
-    if run.diverged:
-        raise IiobsError(f"{sc.name}: the training run diverged ({run.diverged})")
-    traj = Trajectory.from_result(run, "master")
-    robot = setup.master
-    friction = model_friction(setup.realism, robot, f"master {robot.name}")
+    rate = sc["control"]["rate_hz"]
     out = {}
     for name in tunable(names):
         if progress:
-            print(f"  tuning {name} on {sc.name} (seed {seed}, {duration:g} s)...",
+            print(f"  tuning {name} in the loop of {sc.name} (seed {seed}, {duration:g} s)...",
                   file=sys.stderr, flush=True)
-        wrap = ((lambda est: FrictionCompensated(est, friction))
-                if friction is not None and KINDS[name].uses_model else None)
-        observer = observer_parameters(setup, "master") if name.startswith("observer") else None
-        out[name] = tune(name, robot, traj, observer, wrap=wrap)
+
+        def cost(knobs, name=name):
+            setup.scenario.knobs = {name: knobs}
+            run = simulate(setup, name, duration=duration)
+            if run.diverged:
+                return np.inf
+            err = (run["xh_master"] - run["qd_master"])[run.t > 0.5]
+            return float(np.sqrt(np.mean(err**2)))
+
+        out[name] = search(name, cost, rate, grid=9, refine=12)
     source = {"kind": "run", "scenario": sc.name, "master": setup.master.name,
               "slave": setup.slave.name, "realism": sc.realism.preset, "seed": seed,
-              "duration": duration}
+              "duration": duration, "in_loop": True}
     return out, source
 
 

@@ -180,8 +180,9 @@ def test_compare_two_arms_writes_the_table(tmp_path):
     from iiobs.compare import COLUMNS, compare
 
     kinds = ("state", "observer", "finite_difference", "levant")
+    # the registry's default knobs: tuning in the loop is tested with `iiobs tune`
     rows = compare([("planar_2dof", None), ("ur5", None)], tmp_path, duration=1.5,
-                   progress=False, estimators=kinds)
+                   progress=False, estimators=kinds, tune=False)
     header = (tmp_path / "comparison.csv").read_text().splitlines()[0].split(",")
     assert header == list(COLUMNS)
     md = (tmp_path / "comparison.md").read_text()

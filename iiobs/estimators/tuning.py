@@ -1,10 +1,12 @@
 """Fair tuning: each estimator's knobs chosen by minimising its velocity error on a training
 trajectory (a simulated run or a segment of a recorded log), to be evaluated on another.
 
-An estimator is replayed causally over what it would see (positions, torques, the intervals
-it is told) against a reference velocity; the error is the RMS over samples and joints after a
-settling time. Search: a log-spaced grid over each knob's range, then a bounded local
-refinement from the best point (Brent for one knob, Nelder-Mead for two), in log10 space.
+On a log, an estimator is replayed causally over what it would see (positions, torques, the
+intervals it is told) against a reference velocity (:func:`tune`); in a simulation it runs in
+the loop of a training run (``iiobs.tune``), since an estimator's lag changes the loop it
+estimates. The error is the RMS over samples and joints after a settling time. Search
+(:func:`search`): a log-spaced grid over each knob's range, then a bounded local refinement
+from the best point (Brent for one knob, Nelder-Mead for two), in log10 space.
 """
 
 from __future__ import annotations
@@ -107,51 +109,61 @@ class Tuned:
     evaluations: int
 
 
-def tune(name: str, robot: Robot, traj: Trajectory, observer: dict | None = None,
-         settle: float = 0.5, wrap: Callable | None = None) -> Tuned:
-    """The knobs of estimator ``name`` that minimise its RMS velocity error on ``traj``.
-    ``observer``: the observer kinds' bounds and parameters; ``wrap``: applied to each built
-    estimator (e.g. a friction model). A knob-less estimator is evaluated once."""
+def search(name: str, cost: Callable[[dict], float], rate_hz: float, grid: int = 13,
+           refine: int = 40) -> Tuned:
+    """The knobs of estimator ``name`` minimising ``cost(knobs)``: a log-spaced grid over each
+    knob's range (``grid`` points for one knob, ``grid // 2 + 1`` per axis for two), then a
+    bounded local search from the best point (Brent for one knob, Nelder-Mead for two, at most
+    ``refine`` more evaluations), in log10 space. A cost that raises IiobsError is infinite."""
     k = kind(name)
-    rate = traj.rate_hz
     ranges = []
     for kn in k.knobs:
-        high = min(kn.high, 0.45 * rate) if kn.unit == "Hz" else kn.high
+        high = min(kn.high, 0.45 * rate_hz) if kn.unit == "Hz" else kn.high
         ranges.append((math.log10(kn.low), math.log10(high)))
-    count = [0]
     cache: dict[tuple, float] = {}
 
-    def cost(logs) -> float:
+    def at(logs) -> float:
         key = tuple(round(float(x), 6) for x in logs)
         if key not in cache:
-            count[0] += 1
-            knobs = {kn.name: 10.0 ** x for kn, x in zip(k.knobs, key)}
             try:
-                est = build(name, robot, knobs, observer, rate_hz=rate)
-                est = wrap(est) if wrap else est
-                cache[key] = errors(replay(est, traj), traj, settle)["rms"]
+                cache[key] = float(cost({kn.name: 10.0 ** x for kn, x in zip(k.knobs, key)}))
             except IiobsError:
                 cache[key] = math.inf
         return cache[key]
 
     if not ranges:
-        return Tuned(name, {}, cost(()), count[0])
-    grid = [np.linspace(lo, hi, 13 if len(ranges) == 1 else 7) for lo, hi in ranges]
-    points = np.array(np.meshgrid(*grid, indexing="ij")).reshape(len(ranges), -1).T
-    best = min(points, key=cost)
+        return Tuned(name, {}, at(()), len(cache))
+    axis = grid if len(ranges) == 1 else grid // 2 + 1
+    grids = [np.linspace(lo, hi, axis) for lo, hi in ranges]
+    points = np.array(np.meshgrid(*grids, indexing="ij")).reshape(len(ranges), -1).T
+    best = min(points, key=at)
     if len(ranges) == 1:
-        step = grid[0][1] - grid[0][0]
+        step = grids[0][1] - grids[0][0]
         lo, hi = max(ranges[0][0], best[0] - step), min(ranges[0][1], best[0] + step)
-        res = optimize.minimize_scalar(lambda x: cost([x]), bounds=(lo, hi), method="bounded",
-                                       options={"xatol": 0.01})
+        res = optimize.minimize_scalar(lambda x: at([x]), bounds=(lo, hi), method="bounded",
+                                       options={"xatol": 0.01, "maxiter": refine})
         candidates = [best, np.array([res.x])]
     else:
-        res = optimize.minimize(cost, best, method="Nelder-Mead", bounds=ranges,
-                                options={"xatol": 0.02, "fatol": 0.0, "maxfev": 40})
+        res = optimize.minimize(at, best, method="Nelder-Mead", bounds=ranges,
+                                options={"xatol": 0.02, "fatol": 0.0, "maxfev": refine})
         candidates = [best, res.x]
-    top = min(candidates, key=cost)
-    knobs = {kn.name: float(10.0 ** x) for kn, x in zip(k.knobs, top)}
-    return Tuned(name, knobs, cost(top), count[0])
+    top = min(candidates, key=at)
+    return Tuned(name, {kn.name: float(10.0 ** x) for kn, x in zip(k.knobs, top)}, at(top),
+                 len(cache))
+
+
+def tune(name: str, robot: Robot, traj: Trajectory, observer: dict | None = None,
+         settle: float = 0.5, wrap: Callable | None = None) -> Tuned:
+    """The knobs of estimator ``name`` that minimise its RMS velocity error replayed on
+    ``traj`` (open loop). ``observer``: the observer kinds' bounds and parameters; ``wrap``:
+    applied to each built estimator (e.g. a friction model)."""
+    rate = traj.rate_hz
+
+    def cost(knobs):
+        est = build(name, robot, knobs, observer, rate_hz=rate)
+        return errors(replay(wrap(est) if wrap else est, traj), traj, settle)["rms"]
+
+    return search(name, cost, rate)
 
 
 def local_polynomial_derivative(t: np.ndarray, q: np.ndarray, half_window: int = 10,
