@@ -12,7 +12,6 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
 
 from .errors import IiobsError
 from .scenario import FEEDBACKS, arm_scenario, parse_knobs, resolve, simulate

@@ -20,6 +20,7 @@ import numpy as np
 from numba import njit
 
 from .errors import IiobsError
+from .schema import read_json_object
 
 
 # Compiled because the plant calls it at every integrator stage (4.7 us in numpy, well under
@@ -102,15 +103,7 @@ def save_friction(path, model: FrictionModel, offset: np.ndarray) -> None:
 
 def load_friction(path, nv: int) -> tuple[FrictionModel, np.ndarray]:
     """(friction model, torque offset) from a friction file of ``iiobs identify``."""
-    path = Path(path)
-    if not path.is_file():
-        raise IiobsError(f"{path}: no such friction file")
-    try:
-        doc = json.loads(path.read_text())
-    except json.JSONDecodeError as exc:
-        raise IiobsError(f"{path}: not JSON ({exc})") from None
-    if not isinstance(doc, dict):
-        raise IiobsError(f"{path}: not a friction file")
+    doc = read_json_object(path, "friction file")
     known = {"viscous", "coulomb", "stiction", "stribeck_velocity", "smoothing_velocity", "offset"}
     unknown = sorted(set(doc) - known)
     if unknown:

@@ -9,7 +9,6 @@ little beyond the start, gravity on and compensated, bounds estimated, gains sca
 from __future__ import annotations
 
 import copy
-import math
 import sys
 import warnings
 from dataclasses import dataclass, field, replace

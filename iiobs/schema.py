@@ -7,7 +7,9 @@ table against it and fills the defaults, naming the file, table and key at fault
 from __future__ import annotations
 
 import copy
+import json
 import math
+from pathlib import Path
 from typing import Any, Callable
 
 from .errors import IiobsError
@@ -63,3 +65,17 @@ def section(table: dict, schema: dict, where: str, source: str) -> dict:
             raise IiobsError(f"{source}: [{where}] {key} = {value!r} must be {what}")
         out[key] = copy.deepcopy(value)
     return out
+
+
+def read_json_object(path: str | Path, what: str) -> dict:
+    """The JSON object in ``path``, or an IiobsError naming the file and ``what`` it should be."""
+    path = Path(path)
+    if not path.is_file():
+        raise IiobsError(f"{path}: no such {what}")
+    try:
+        doc = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise IiobsError(f"{path}: not JSON ({exc})") from None
+    if not isinstance(doc, dict):
+        raise IiobsError(f"{path}: not a {what} (a JSON object)")
+    return doc

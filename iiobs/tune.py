@@ -8,7 +8,6 @@ loop (:func:`tune_on_run`). Settings tuned on one seed are evaluated on others:
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
@@ -19,6 +18,7 @@ from .estimate import evaluate, tune_knobs
 from .estimators import KINDS
 from .estimators.tuning import Trajectory, Tuned, search
 from .scenario import Scenario, resolve, simulate
+from .schema import read_json_object
 
 #: Training runs are this long at most (s): each candidate setting is one such run, and the
 #: default scenarios' first contact happens within it.
@@ -71,14 +71,8 @@ def tuned_document(tuned: dict[str, Tuned], source: dict) -> dict:
 
 def load_tuned(path: str | Path) -> dict:
     """A tuned-settings file written by ``iiobs tune`` (its knobs checked by the scenario)."""
-    path = Path(path)
-    if not path.is_file():
-        raise IiobsError(f"{path}: no such tuned-settings file")
-    try:
-        doc = json.loads(path.read_text())
-    except json.JSONDecodeError as exc:
-        raise IiobsError(f"{path}: not JSON ({exc})") from None
-    if not (isinstance(doc, dict) and isinstance(doc.get("knobs"), dict)
+    doc = read_json_object(path, "tuned-settings file")
+    if not (isinstance(doc.get("knobs"), dict)
             and isinstance(doc.get("source"), dict)):
         raise IiobsError(f"{path}: not a tuned-settings file (needs 'source' and 'knobs')")
     return doc

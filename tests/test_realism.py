@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import iiobs
-from conftest import PAPER_BOUNDS, random_state, robot
+from conftest import random_state, robot
 from iiobs.cli import main
 from iiobs.controller import PDGains
 from iiobs.delay import ConstantDelay
