@@ -121,7 +121,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     with _warnings_to_stderr():
         rows = compare(entries, args.out, duration=args.duration, rate_hz=args.rate,
                        kx_cap=args.kx_cap, realism=tuple(args.realism), seed=args.seed,
-                       estimators=tuple(args.estimators), tuned=args.tuned)
+                       estimators=tuple(args.estimators), tuned=args.tuned,
+                       lock=tuple(args.lock))
     table = Path(args.out) / ("comparison.md" if args.realism == ["ideal"] else "realism.md")
     print(table.read_text(), end="")
     print(f"wrote {args.out}/comparison.csv, {table.name} and figures")
@@ -362,6 +363,8 @@ def _scenario_of(args: argparse.Namespace):
         scenario = paper_scenario()
     if args.realism is not None or args.seed is not None:
         scenario = scenario.with_realism(args.realism, args.seed)
+    if args.lock:
+        scenario.values["robots"]["locked_joints"] = list(args.lock)
     return scenario
 
 
@@ -432,6 +435,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("run", help="delayed teleoperation (default: the paper's Section V)")
     p.add_argument("source", nargs="?", help="robot for master and slave (default: the paper's)")
     p.add_argument("--slave", help="a different slave robot (same nv)")
+    p.add_argument("--lock", nargs="*", default=[], metavar="JOINT",
+                   help="joints to lock (instead of the scenario's locked_joints)")
     p.add_argument("--scenario", help="scenario TOML file")
     p.add_argument("--feedback", choices=[*KINDS, "both"], default="both",
                    help="velocity for the controllers: an estimator, or 'both' (state feedback "
@@ -462,6 +467,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("sources", nargs="*", help="robots, each as master and slave")
     p.add_argument("--slave-of", action="append", default=[], metavar="MASTER=SLAVE",
                    help="a master/slave pair of different models (same nv)")
+    p.add_argument("--lock", nargs="*", default=[], metavar="JOINT",
+                   help="joints to lock on every arm (instead of their scenarios' locked_joints)")
     p.add_argument("--duration", type=float, help="simulated seconds (default: the scenario's)")
     p.add_argument("--rate", type=float, help="control rate in Hz (default: the scenario's)")
     p.add_argument("--kx-cap", action="store_true",

@@ -108,7 +108,7 @@ def compare(entries: list[tuple[str, str | None]], out: str | Path, duration: fl
             rate_hz: float | None = None, kx_cap: bool = False, progress: bool = True,
             realism: tuple[str, ...] = ("ideal",), seed: int | None = None,
             estimators: tuple[str, ...] = FEEDBACKS, tuned: str | Path | None = None,
-            tune: bool = True) -> list[dict]:
+            tune: bool = True, lock: tuple[str, ...] = ()) -> list[dict]:
     """Run every arm with every estimator under every realism preset; write comparison.csv/.md
     (and realism.md when presets other than ideal ran), tuned.json and figures to ``out``.
 
@@ -127,6 +127,8 @@ def compare(entries: list[tuple[str, str | None]], out: str | Path, duration: fl
     for preset in realism:
         for master, slave in entries:
             scenario = arm_scenario(master).with_realism(preset, seed)
+            if lock:
+                scenario.values["robots"]["locked_joints"] = list(lock)
             if rate_hz is not None:
                 scenario.values["control"]["rate_hz"] = float(rate_hz)
             if kx_cap:

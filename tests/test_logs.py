@@ -138,6 +138,8 @@ def test_identify_on_the_real_panda_log(tmp_path):
                  "--out", str(out)]) == 0
     report = json.loads(out.with_suffix(".identify.json").read_text())
     assert max(report["rms_before"]) > 2.0 and max(report["rms_after"]) < 1.5
+    assert main(["run", str(out), "--lock", *FINGERS, "--duration", "0.3", "--feedback",
+                 "observer", "--out", str(tmp_path / "run")]) == 0  # loads as any URDF
     robot = iiobs.load_robot(str(out), locked_joints=FINGERS)
     for j in range(1, robot.model.njoints):
         inertia = robot.model.inertias[j]
