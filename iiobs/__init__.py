@@ -11,8 +11,11 @@ from .delay import (ConstantDelay, DelayChannel, DelayProfile, JitterDelay, Sinu
                     TraceDelay)
 from .environment import HumanForce, Wall
 from .errors import IiobsError
-from .estimators import FiniteDifference, TrueVelocity, VelocityEstimator
-from .estimators import AugmentedIIObserver
+from .estimators import (AugmentedIIObserver, FiniteDifference, FrictionCompensated,
+                         KinematicKalman, LevantDifferentiator, ModelKalman, TrueVelocity,
+                         VelocityEstimator)
+from .friction import FrictionModel
+from .realism import Realism, realism_from_table
 from .robot import Robot, bundled_robot_names, load_robot
 from .teleop import Teleoperator, TeleopResult
 
@@ -24,11 +27,17 @@ __all__ = [
     "DelayChannel",
     "DelayProfile",
     "FiniteDifference",
+    "FrictionCompensated",
+    "FrictionModel",
     "GainCheck",
     "HumanForce",
     "IiobsError",
     "JitterDelay",
+    "KinematicKalman",
+    "LevantDifferentiator",
+    "ModelKalman",
     "PDGains",
+    "Realism",
     "Robot",
     "SinusoidalDelay",
     "TeleopResult",
@@ -42,6 +51,7 @@ __all__ = [
     "design_damping",
     "estimate_bounds",
     "load_robot",
+    "realism_from_table",
 ]
 
 __version__ = "0.1.0"
