@@ -1,8 +1,9 @@
-"""Observer against state feedback and finite differences on real arms: one table, figures.
+"""Velocity estimators in the loop on real arms, ideal and realistic: tables, figures.
 
 Each arm (or master/slave pair) runs its default scenario (see :func:`iiobs.scenario.arm_scenario`)
-three times, with state feedback, the augmented I&I observer and finite difference + low-pass,
-under each asked realism preset (``ideal`` by default; see :mod:`iiobs.realism`).
+once per estimator (state feedback, the augmented I&I observer and the baselines of
+:mod:`iiobs.estimators`, each tuned first), under each asked realism preset (``ideal`` by
+default; see :mod:`iiobs.realism`).
 """
 
 from __future__ import annotations
@@ -11,7 +12,6 @@ import csv
 import json
 import sys
 from pathlib import Path
-
 
 from .errors import IiobsError
 from .scenario import FEEDBACKS, arm_scenario, parse_knobs, resolve, simulate

@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 
 from .errors import IiobsError
-from .estimators import KINDS, FrictionCompensated, build
-from .estimators.tuning import Trajectory, local_polynomial_derivative, replay, tune
+from .estimators import KINDS, build
+from .estimators.tuning import Trajectory, errors, local_polynomial_derivative, replay, tune
 from .friction import FrictionModel
 from .logs import LogData
 
@@ -47,12 +47,6 @@ def references(traj: Trajectory, has_velocity: bool) -> dict[str, np.ndarray]:
     return out
 
 
-def _wrapped(name: str, est, friction: FrictionModel | None, offset: np.ndarray | None):
-    if KINDS[name].uses_model and (friction is not None or offset is not None):
-        return FrictionCompensated(est, friction, offset)
-    return est
-
-
 def evaluate(traj: Trajectory, robot, names, knobs: dict, observer: dict | None,
              refs: dict[str, np.ndarray], mask: np.ndarray, friction: FrictionModel | None = None,
              offset: np.ndarray | None = None, progress: bool = False) -> tuple[list[dict], dict]:
@@ -63,22 +57,14 @@ def evaluate(traj: Trajectory, robot, names, knobs: dict, observer: dict | None,
         if progress and sys.stderr.isatty():
             print(f"\r  {name} ({i + 1}/{len(names)})".ljust(40), end="", file=sys.stderr,
                   flush=True)
-        obs = observer if name.startswith("observer") else None
-        est = _wrapped(name, build(name, robot, knobs.get(name, {}), obs,
-                                   rate_hz=traj.rate_hz), friction, offset)
+        obs = observer if KINDS[name].observer else None
+        est = build(name, robot, knobs.get(name, {}), obs, rate_hz=traj.rate_hz,
+                    friction=friction, offset=offset)
         xh = replay(est, traj)
         estimates[name] = xh
         for ref_name, ref in refs.items():
-            err = xh[mask] - ref[mask]
-            finite = bool(np.all(np.isfinite(err)))
-            rms_j = np.sqrt(np.mean(err**2, axis=0)) if finite else np.full(err.shape[1], np.inf)
-            p99_j = (np.percentile(np.abs(err), 99, axis=0) if finite
-                     else np.full(err.shape[1], np.inf))
             rows.append({"estimator": name, "reference": ref_name,
-                         "knobs": knobs.get(name, {}),
-                         "rms": float(np.sqrt(np.mean(err**2))) if finite else float("inf"),
-                         "p99": float(np.percentile(np.abs(err), 99)) if finite else float("inf"),
-                         "rms_per_joint": rms_j.tolist(), "p99_per_joint": p99_j.tolist()})
+                         "knobs": knobs.get(name, {}), **errors(xh, ref, mask)})
     if progress and sys.stderr.isatty():
         print("\r".ljust(40), file=sys.stderr)
     return rows, estimates
@@ -93,9 +79,9 @@ def tune_knobs(traj: Trajectory, robot, names, observer: dict | None, train_unti
     for name in names:
         if not KINDS[name].knobs:
             continue
-        obs = observer if name.startswith("observer") else None
-        out[name] = tune(name, robot, train, obs, settle=settle,
-                         wrap=lambda e, n=name: _wrapped(n, e, friction, offset))
+        obs = observer if KINDS[name].observer else None
+        out[name] = tune(name, robot, train, obs, settle=settle, friction=friction,
+                         offset=offset)
     return out
 
 

@@ -23,7 +23,7 @@ from .controller import PDGains, design_damping
 from .delay import ConstantDelay, DelayProfile, JitterDelay, SinusoidalDelay, TraceDelay
 from .environment import HumanForce, Wall
 from .errors import IiobsError
-from .estimators import KINDS, FrictionCompensated, build, check_knobs
+from .estimators import KINDS, build, check_knobs
 from .metrics import run_metrics
 from .realism import Realism, realism_from_table, realize, resolve_friction
 from .robot import Robot, load_robot
@@ -127,8 +127,8 @@ class Scenario:
 
     values: dict[str, dict[str, Any]]
     source: str
-    realism: Realism = field(default_factory=Realism)
-    #: the [realism] table as given, so that a preset or seed can be changed over it
+    #: the [realism] table as given (checked when the scenario is parsed), so that a preset
+    #: or seed can be changed over it
     realism_table: dict = field(default_factory=dict)
     #: estimator -> knob -> value: the [knobs.NAME] tables (e.g. a tuning's result)
     knobs: dict = field(default_factory=dict)
@@ -140,6 +140,11 @@ class Scenario:
     def name(self) -> str:
         return self.values[""]["name"]
 
+    @property
+    def realism(self) -> Realism:
+        """The [realism] table's values: its preset's, overridden by its own keys."""
+        return realism_from_table(self.realism_table, self.source)
+
     def with_realism(self, preset: str | None = None, seed: int | None = None) -> "Scenario":
         """The same scenario under another realism preset (its own [realism] keys still
         override the preset's values) or seed."""
@@ -148,9 +153,9 @@ class Scenario:
             table["seed"] = seed
         if preset is not None:
             table["preset"] = preset
-        realism = realism_from_table(table, self.source)
-        return replace(self, values=copy.deepcopy(self.values), realism=realism,
-                       realism_table=table, knobs=copy.deepcopy(self.knobs))
+        realism_from_table(table, self.source)  # refused here, not at the first run
+        return replace(self, values=copy.deepcopy(self.values), realism_table=table,
+                       knobs=copy.deepcopy(self.knobs))
 
 
 def parse_scenario(data: dict, source: str) -> Scenario:
@@ -178,8 +183,8 @@ def parse_scenario(data: dict, source: str) -> Scenario:
                              f"{', '.join(DELAY_SCHEMA)}, got {kind!r}")
         values[f"delay.{side}"] = {"kind": kind, **section(table, DELAY_SCHEMA[kind],
                                                             f"delay.{side}", source)}
-    realism = realism_from_table(realism_table, source)
-    return Scenario(values, source, realism, copy.deepcopy(realism_table), knobs)
+    realism_from_table(realism_table, source)  # bad values refused at load
+    return Scenario(values, source, copy.deepcopy(realism_table), knobs)
 
 
 def parse_knobs(table: dict, source: str) -> dict[str, dict[str, float]]:
@@ -288,7 +293,6 @@ class Setup:
     q0_slave: np.ndarray
     v0_master: np.ndarray
     v0_slave: np.ndarray
-    realism: Realism = field(default_factory=Realism)
 
 
 def _check_realism(realism: Realism, robots: dict[str, Robot], source: str) -> None:
@@ -404,7 +408,7 @@ def resolve(scenario: Scenario, slave_override: str | None = None) -> Setup:
         wall = Wall(tuple(point), tuple(normal), wa["stiffness"], wa["damping"], rob["frame"])
     _check_realism(sc.realism, {"master": master, "slave": slave}, src)
     return Setup(sc, master, slave, bounds_of(master), bounds_of(slave), gains, dm, ds,
-                 human, wall, q0m, q0s, v0m, v0s, sc.realism)
+                 human, wall, q0m, q0s, v0m, v0s)
 
 
 def observer_parameters(setup: Setup, side: str) -> dict:
@@ -430,15 +434,13 @@ def _estimator(name: str, robot: Robot, setup: Setup, side: str):
     kind = KINDS.get(name)
     if kind is None:
         raise IiobsError(f"unknown feedback '{name}' (choose from {', '.join(FEEDBACKS)})")
-    ob = setup.scenario["observer"]
-    observer = observer_parameters(setup, side) if name.startswith("observer") else None
-    est = build(name, robot, setup.scenario.knobs.get(name, {}), observer,
-                rate_hz=setup.scenario["control"]["rate_hz"])
-    friction = model_friction(setup.realism, robot, f"{side} {robot.name}")
-    if kind.uses_model and friction is not None:
-        est = FrictionCompensated(est, friction)
+    sc = setup.scenario
+    observer = observer_parameters(setup, side) if kind.observer else None
+    est = build(name, robot, sc.knobs.get(name, {}), observer, rate_hz=sc["control"]["rate_hz"],
+                friction=model_friction(sc.realism, robot, f"{side} {robot.name}"))
     if observer is None:
         return est, {}
+    ob = sc["observer"]
     xh0 = _vector(ob[f"xh0_{side}"], np.zeros(robot.nv), f"observer xh0_{side}", robot.nv)
     return est, {"xh0": xh0, "r0": ob["r0"]}
 
@@ -452,7 +454,7 @@ def simulate(setup: Setup, feedback: str, duration: float | None = None,
     tele = Teleoperator(setup.master, setup.slave, est_m, est_s, setup.gains, setup.delay_master,
                         setup.delay_slave, setup.human, setup.wall,
                         measure_interaction=sc["observer"]["measure_interaction"],
-                        realism=setup.realism)
+                        realism=sc.realism)
     if not tele.gain_check.satisfied:
         warnings.warn(f"{sc.name}: gains violate Eq. 14 ({tele.gain_check.describe()}); "
                       "stability is not guaranteed", stacklevel=2)

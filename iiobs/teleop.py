@@ -80,6 +80,14 @@ class _Side:
         return pin.computeFrameJacobian(self.model, self.data, self.robot.configuration(q),
                                         self.frame_id, _LWA)[:3]
 
+    def applied_torque(self, interaction: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """What acts on the plant's joints besides M, C and g: the controller's torque, the
+        human or wall torque, and the plant's friction at velocity ``v`` (a new array)."""
+        tau = self.tau + interaction
+        if self.friction is not None:
+            tau += self.friction.torque(v)
+        return tau
+
     def position(self) -> np.ndarray:
         """World position of the interaction frame, as last placed by :meth:`jacobian`."""
         return self.data.oMf[self.frame_id].translation
@@ -197,10 +205,8 @@ class Teleoperator:
         when the caller already has it."""
         if interaction is None:
             interaction = self._interaction(side, t, q, v)
-        tau = side.tau + interaction
-        if side.friction is not None:
-            tau += side.friction.torque(v)
-        return pin.aba(side.model, side.data, side.robot.configuration(q), v, tau)
+        return pin.aba(side.model, side.data, side.robot.configuration(q), v,
+                       side.applied_torque(interaction, v))
 
     # Both integrators take the interaction torque at (t, q, v), which the control instant has
     # just computed, for their first evaluation.
@@ -325,9 +331,9 @@ class Teleoperator:
                 except IiobsError as exc:
                     diverged = f"t = {t:.4f} s: {exc}"
                     break
-            ym = qm if m.sensor is None else m.sensor.y
-            ys = qs if s.sensor is None else s.sensor.y
-            m.y, s.y = ym, ys
+            m.y = qm if m.sensor is None else m.sensor.y
+            s.y = qs if s.sensor is None else s.sensor.y
+            ym, ys = m.y, s.y
             ch_m.send(t, ym)
             ch_s.send(t, ys)
             q_sd = ch_s.receive(t)
@@ -443,10 +449,7 @@ class _Log:
             est = side.estimator
             M = side.plant.mass_matrix(q)
             if self.residual:
-                applied = side.tau + side.interaction
-                if side.friction is not None:
-                    applied += side.friction.torque(v)
-                a = side.plant.forward_dynamics(q, v, applied)
+                a = side.plant.forward_dynamics(q, v, side.applied_torque(side.interaction, v))
                 d[f"torque_residual_{tag}"][i] = side.u_meas - side.robot.inverse_dynamics(q, v, a)
             kinetic += 0.5 * float(v @ M @ v)
             d[f"r_{tag}"][i] = getattr(est, "r", math.nan)

@@ -13,7 +13,7 @@ from conftest import PAPER_BOUNDS, robot, true_trajectory, wobble
 from iiobs.cli import main
 from iiobs.estimators import (AugmentedIIObserver, FiniteDifference, KinematicKalman,
                               LevantDifferentiator, ModelKalman, build)
-from iiobs.estimators.tuning import Trajectory, errors, replay, tune
+from iiobs.estimators.tuning import Trajectory, errors, replay, settled, tune
 from iiobs.scenario import arm_scenario, observer_parameters, resolve, simulate
 from iiobs.teleop import Teleoperator
 
@@ -185,7 +185,8 @@ def _dob_runs(name: str, table: dict, duration: float = 4.0) -> dict:
         ests = [AugmentedIIObserver(r, **observer_parameters(setup, side), disturbance_hz=dhz)
                 for r, side in ((setup.master, "master"), (setup.slave, "slave"))]
         tele = Teleoperator(setup.master, setup.slave, *ests, setup.gains, setup.delay_master,
-                            setup.delay_slave, setup.human, setup.wall, realism=setup.realism)
+                            setup.delay_slave, setup.human, setup.wall,
+                            realism=setup.scenario.realism)
         res = tele.simulate(duration, q0_master=setup.q0_master, q0_slave=setup.q0_slave,
                             init_master={"r0": 2.0}, init_slave={"r0": 2.0})
         assert res.diverged is None
@@ -218,10 +219,11 @@ def test_tuning_finds_an_interior_optimum_and_beats_the_default():
                        np.repeat(traj.reference, 2, 1), "noisy sine")
     tuned = tune("finite_difference", one, traj2)
     assert 2.0 < tuned.knobs["cutoff_hz"] < 200.0
-    default = errors(replay(FiniteDifference(2, 50.0), traj2), traj2)["rms"]
+    mask = settled(traj2)
+    default = errors(replay(FiniteDifference(2, 50.0), traj2), traj2.reference, mask)["rms"]
     assert tuned.rms < default
     assert tuned.rms == pytest.approx(errors(replay(FiniteDifference(2, tuned.knobs["cutoff_hz"]),
-                                                    traj2), traj2)["rms"])
+                                                    traj2), traj2.reference, mask)["rms"])
 
 
 def test_trajectory_from_a_log_drops_stale_samples_and_segments():

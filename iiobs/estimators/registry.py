@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 from ..errors import IiobsError
 from ..robot import Robot
-from .base import TrueVelocity, VelocityEstimator
+from .base import FrictionCompensated, TrueVelocity, VelocityEstimator
 from .differences import FiniteDifference
 from .kalman import KinematicKalman, ModelKalman
 from .levant import LevantDifferentiator
@@ -32,6 +32,8 @@ class EstimatorKind:
     description: str
     knobs: tuple[Knob, ...] = ()
     uses_model: bool = False
+    #: built from AugmentedIIObserver's bounds and parameters (the ``observer`` of build)
+    observer: bool = False
 
 
 _CUTOFF = Knob("cutoff_hz", 50.0, 1.0, 450.0, "Hz")
@@ -40,11 +42,11 @@ _JERK = Knob("process_noise", 1e4, 1e-4, 1e14, "rad^2/s^5")
 
 KINDS: dict[str, EstimatorKind] = {k.name: k for k in (
     EstimatorKind("state", "true velocity (state feedback, a simulation baseline)"),
-    EstimatorKind("observer", "the paper's observer (Eq. 3) as designed", (), True),
+    EstimatorKind("observer", "the paper's observer (Eq. 3) as designed", (), True, True),
     EstimatorKind("observer_dob", "the observer with kx as a bandwidth and a torque "
                   "disturbance estimate (beyond the paper)",
                   (Knob("bandwidth_hz", 50.0, 1.0, 450.0, "Hz"),
-                   Knob("disturbance_hz", 2.0, 0.05, 50.0, "Hz")), True),
+                   Knob("disturbance_hz", 2.0, 0.05, 50.0, "Hz")), True, True),
     EstimatorKind("finite_difference", "backward difference + first-order low-pass", (_CUTOFF,)),
     EstimatorKind("finite_difference_bw2", "backward difference + 2nd-order Butterworth",
                   (_CUTOFF,)),
@@ -87,11 +89,20 @@ def check_knobs(name: str, knobs: dict, where: str = "") -> dict[str, float]:
 
 
 def build(name: str, robot: Robot, knobs: dict | None = None, observer: dict | None = None,
-          rate_hz: float | None = None) -> VelocityEstimator:
+          rate_hz: float | None = None, friction=None, offset=None) -> VelocityEstimator:
     """Estimator ``name`` for ``robot``. ``observer``: AugmentedIIObserver's bounds and
-    parameters (for the observer kinds); ``rate_hz``: the nominal sample rate (the Butterworth
-    filter's design rate)."""
-    k = check_knobs(name, knobs or {})
+    parameters (used by the observer kinds only); ``rate_hz``: the nominal sample rate (the
+    Butterworth filter's design rate); ``friction`` (a FrictionModel) and ``offset`` (N m):
+    what a model-based estimator is told of joint friction and torque sensor offsets
+    (:class:`FrictionCompensated`; ignored by the others)."""
+    est = _build(name, robot, check_knobs(name, knobs or {}), observer, rate_hz)
+    if KINDS[name].uses_model and (friction is not None or offset is not None):
+        return FrictionCompensated(est, friction, offset)
+    return est
+
+
+def _build(name: str, robot: Robot, k: dict, observer: dict | None,
+           rate_hz: float | None) -> VelocityEstimator:
     n = robot.nv
     if name == "state":
         return TrueVelocity(n)

@@ -41,16 +41,6 @@ class Trajectory:
     source: str
 
     @classmethod
-    def from_result(cls, result, side: str = "master") -> "Trajectory":
-        """One side of a :class:`~iiobs.TeleopResult` logged at every control step: what its
-        estimator saw (``y_*``, ``u_*``, ``dt_*``) and its true velocity."""
-        s = result.series
-        if not np.allclose(np.diff(result.t), result.info["control_dt"]):
-            raise IiobsError("tuning needs a run logged at every control step (log_every = 1)")
-        return cls(result.t, s[f"y_{side}"], s[f"u_{side}"], s[f"dt_{side}"],
-                   s[f"qd_{side}"], f"{result.info.get('scenario', 'run')} ({side})")
-
-    @classmethod
     def from_log(cls, t, q, tau, dq, source: str, drop_stale: bool = True) -> "Trajectory":
         """A recorded log: time stamps, positions, measured torques, reference velocities.
         ``drop_stale``: a sample whose position repeats the previous one exactly is removed (the
@@ -89,16 +79,22 @@ def replay(estimator: VelocityEstimator, traj: Trajectory) -> np.ndarray:
     return out
 
 
-def errors(estimate: np.ndarray, traj: Trajectory, settle: float = 0.5) -> dict:
-    """RMS and 99th percentile of |estimate - reference| over joints and the samples after
-    ``settle`` s from the trajectory's start; RMS per joint too."""
-    after = traj.t >= traj.t[0] + settle
-    err = estimate[after] - traj.reference[after]
+def errors(estimate: np.ndarray, reference: np.ndarray, mask: np.ndarray) -> dict:
+    """RMS and 99th percentile of |estimate - reference| over joints and the ``mask``ed
+    samples, and both per joint (all infinite when the estimate is not finite)."""
+    err = estimate[mask] - reference[mask]
     if not np.all(np.isfinite(err)):
-        return {"rms": math.inf, "p99": math.inf, "rms_per_joint": None}
+        inf = [math.inf] * err.shape[1]
+        return {"rms": math.inf, "p99": math.inf, "rms_per_joint": inf, "p99_per_joint": inf}
     return {"rms": float(np.sqrt(np.mean(err**2))),
             "p99": float(np.percentile(np.abs(err), 99)),
-            "rms_per_joint": np.sqrt(np.mean(err**2, axis=0)).tolist()}
+            "rms_per_joint": np.sqrt(np.mean(err**2, axis=0)).tolist(),
+            "p99_per_joint": np.percentile(np.abs(err), 99, axis=0).tolist()}
+
+
+def settled(traj: Trajectory, settle: float = 0.5) -> np.ndarray:
+    """The samples after ``settle`` s from the trajectory's start."""
+    return traj.t >= traj.t[0] + settle
 
 
 @dataclass
@@ -153,15 +149,15 @@ def search(name: str, cost: Callable[[dict], float], rate_hz: float, grid: int =
 
 
 def tune(name: str, robot: Robot, traj: Trajectory, observer: dict | None = None,
-         settle: float = 0.5, wrap: Callable | None = None) -> Tuned:
+         settle: float = 0.5, friction=None, offset=None) -> Tuned:
     """The knobs of estimator ``name`` that minimise its RMS velocity error replayed on
-    ``traj`` (open loop). ``observer``: the observer kinds' bounds and parameters; ``wrap``:
-    applied to each built estimator (e.g. a friction model)."""
-    rate = traj.rate_hz
+    ``traj`` (open loop). ``observer``, ``friction``, ``offset``: as for
+    :func:`~iiobs.estimators.build`."""
+    rate, mask = traj.rate_hz, settled(traj, settle)
 
     def cost(knobs):
-        est = build(name, robot, knobs, observer, rate_hz=rate)
-        return errors(replay(wrap(est) if wrap else est, traj), traj, settle)["rms"]
+        est = build(name, robot, knobs, observer, rate_hz=rate, friction=friction, offset=offset)
+        return errors(replay(est, traj), traj.reference, mask)["rms"]
 
     return search(name, cost, rate)
 
