@@ -72,13 +72,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     out = _output_dir(args.out)
     scenario = _scenario_of(args)
     if args.tuned:
-        from .scenario import parse_knobs
-        from .tune import check_not_tuned_on, load_tuned
+        from .tune import load_tuned, tuned_knobs
 
-        doc = load_tuned(args.tuned)
-        check_not_tuned_on(doc, {scenario["robots"]["master"]}, {scenario.realism.preset},
-                           scenario.realism.seed, args.tuned)
-        scenario.knobs = parse_knobs(doc["knobs"], args.tuned)
+        scenario.knobs = tuned_knobs(load_tuned(args.tuned), args.tuned, scenario)
     setup = resolve(scenario, slave_override=args.slave)
     feedbacks = ["state", "observer"] if args.feedback == "both" else [args.feedback]
     runs = {}
@@ -160,8 +156,9 @@ def _cmd_tune(args: argparse.Namespace) -> int:
                                     progress=True, slave=args.slave)
     doc = tuned_document(found, source)
     lines = [f"Tuned on {source['scenario']} ({source['master']} / {source['slave']}), realism "
-             f"{source['realism']}, seed {seed}, {source['duration']:g} s of state feedback; "
-             "RMS velocity error of the master's estimator over joints after 0.5 s.", "",
+             f"{source['realism']}, seed {seed}: each candidate setting a {source['duration']:g} s "
+             "closed-loop run with that estimator; RMS velocity error of the master's estimate "
+             "over joints after 0.5 s.", "",
              "| estimator | knobs | training RMS (rad/s) | evaluations |", "|---|---|---|---|"]
     lines += [f"| {n} | {_knobs(t.knobs)} | {t.rms:.4g} | {t.evaluations} |"
               for n, t in found.items()]
@@ -186,8 +183,8 @@ def _log_setup(args: argparse.Namespace):
     check_width(log, robot)
     traj, n_stale = trajectory(log, args.stale)
     refs = references(traj, log.dq is not None)
-    observer = {"bounds": estimate_bounds(robot, margin=args.margin), "cr": 1.0, "kr": 5.0,
-                "eps": 0.1, "alpha": 4.0, "k": 20.0, "kx_max": None}
+    # the observer's own defaults (the paper's Section V constants) for everything but bounds
+    observer = {"bounds": estimate_bounds(robot, margin=args.margin)}
     return log, robot, traj, n_stale, refs, observer
 
 

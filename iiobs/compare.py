@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 
 from .errors import IiobsError
-from .scenario import FEEDBACKS, arm_scenario, parse_knobs, resolve, simulate
+from .scenario import FEEDBACKS, arm_scenario, resolve, simulate
 from .teleop import TeleopResult
 
 COLUMNS = ("robot", "nv", "realism", "estimator", "rate_hz", "lam1", "lam2", "c", "kx_min", "kx_max",
@@ -119,7 +119,7 @@ def compare(entries: list[tuple[str, str | None]], out: str | Path, duration: fl
     run, so bad input stops it before any simulation.
     """
     from .plots import compare_figures
-    from .tune import check_not_tuned_on, load_tuned, tune_on_run, tuned_document
+    from .tune import load_tuned, tune_on_run, tuned_document, tuned_knobs
 
     out = Path(out)
     doc = load_tuned(tuned) if tuned is not None else None
@@ -135,9 +135,7 @@ def compare(entries: list[tuple[str, str | None]], out: str | Path, duration: fl
                 scenario.values["observer"]["kx_max"] = "rate"
             label = master if slave is None else f"{master}->{slave}"
             if doc is not None:
-                check_not_tuned_on(doc, {Path(master).stem}, realism, scenario.realism.seed,
-                                   str(tuned))
-                scenario.knobs = parse_knobs(doc["knobs"], str(tuned))
+                scenario.knobs = tuned_knobs(doc, str(tuned), scenario)
             if progress:
                 print(f"[{label}, {preset}] resolving (bounds from the model)...", file=sys.stderr,
                       flush=True)

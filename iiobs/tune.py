@@ -2,7 +2,7 @@
 
 The training run is the scenario with its own realism seed; each estimator is tuned in its
 loop (:func:`tune_on_run`). Settings tuned on one seed are evaluated on others:
-:func:`check_not_tuned_on` refuses the same one. Logs are tuned open loop
+:func:`tuned_knobs` refuses the same one. Logs are tuned open loop
 (:func:`tune_on_log`).
 """
 
@@ -17,7 +17,7 @@ from .errors import IiobsError
 from .estimate import evaluate, tune_knobs
 from .estimators import KINDS
 from .estimators.tuning import Trajectory, Tuned, search
-from .scenario import Scenario, resolve, simulate
+from .scenario import Scenario, parse_knobs, resolve, simulate
 from .schema import read_json_object
 
 #: Training runs are this long at most (s): each candidate setting is one such run, and the
@@ -78,14 +78,17 @@ def load_tuned(path: str | Path) -> dict:
     return doc
 
 
-def check_not_tuned_on(doc: dict, robots, presets, seed: int, where: str) -> None:
-    """Refuse to evaluate settings on the run they were tuned on."""
+def tuned_knobs(doc: dict, where: str, scenario: Scenario) -> dict:
+    """The knobs of a tuned-settings document for ``scenario``, refused if they were tuned on
+    the run it is (same arm, realism preset and seed)."""
     src = doc["source"]
-    if src.get("kind") != "run":
-        return
-    if src.get("seed") == seed and src.get("realism") in presets and src.get("master") in robots:
+    realism = scenario.realism
+    if (src.get("kind") == "run" and src.get("seed") == realism.seed
+            and src.get("realism") == realism.preset
+            and src.get("master") == Path(scenario["robots"]["master"]).stem):
         raise IiobsError(f"{where}: tuned on {src['master']} under {src['realism']} with seed "
-                         f"{seed}; evaluate on another --seed")
+                         f"{realism.seed}; evaluate on another --seed")
+    return parse_knobs(doc["knobs"], where)
 
 
 def tune_on_log(traj: Trajectory, robot, names, train_until: float, observer: dict,
