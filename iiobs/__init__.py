@@ -5,7 +5,7 @@ Implements Yang, Constantinescu and Shi, "Globally Stable Output Feedback Synchr
 Teleoperation with Time-Varying Delays" (equation numbers in docstrings refer to it).
 """
 
-from .bounds import Bounds, BoundsSearch, estimate_bounds
+from .bounds import Bounds, BoundsSearch, cached_bounds, estimate_bounds
 from .controller import GainCheck, PDGains, check_gains, design_damping
 from .delay import (ConstantDelay, DelayChannel, DelayProfile, JitterDelay, SinusoidalDelay,
                     TraceDelay)
@@ -47,6 +47,7 @@ __all__ = [
     "VelocityEstimator",
     "Wall",
     "bundled_robot_names",
+    "cached_bounds",
     "check_gains",
     "design_damping",
     "estimate_bounds",

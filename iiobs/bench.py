@@ -23,7 +23,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .bounds import Bounds, estimate_bounds
+from .bounds import Bounds, cached_bounds
+from .chains import write_chain
 from .estimators import FiniteDifference
 from .estimators import AugmentedIIObserver
 from .robot import BUNDLED_ROBOTS_DIR, load_robot
@@ -154,13 +155,29 @@ def estimator_costs(names, number: int, repeat: int) -> list[dict]:
 
 
 def bounds_times(names) -> list[dict]:
+    """Seconds of the default bounds search per robot, and of a second, cached call."""
     rows = []
-    for name, locked in names:
-        robot = load_robot(name, locked_joints=locked)
-        start = time.perf_counter()
-        b = estimate_bounds(robot)
-        rows.append({"robot": name, "nv": robot.nv, "seconds": time.perf_counter() - start,
-                     "samples": b.search.samples, "evaluations": b.search.evaluations})
+    with tempfile.TemporaryDirectory() as tmp:
+        cache = os.environ.get("IIOBS_CACHE_DIR")
+        os.environ["IIOBS_CACHE_DIR"] = tmp
+        try:
+            for name, locked in names:
+                robot = load_robot(name, locked_joints=locked)
+                start = time.perf_counter()
+                b = cached_bounds(robot)
+                seconds = time.perf_counter() - start
+                start = time.perf_counter()
+                cached_bounds(load_robot(name, locked_joints=locked))
+                rows.append({"robot": Path(name).stem, "nv": robot.nv, "seconds": seconds,
+                             "cached_seconds": time.perf_counter() - start,
+                             "samples": b.search.samples,
+                             "coriolis_samples": b.search.coriolis_samples,
+                             "evaluations": b.search.evaluations})
+        finally:
+            if cache is None:
+                del os.environ["IIOBS_CACHE_DIR"]
+            else:
+                os.environ["IIOBS_CACHE_DIR"] = cache
     return rows
 
 
@@ -330,8 +347,10 @@ def run(out: Path, quick: bool = False) -> str:
     for r in rows:
         r["cpp_aba"] = cpp.get(r["robot"])
     print("bounds estimation...", file=sys.stderr, flush=True)
-    btimes = bounds_times([("planar_2dof", []), ("ur5", []), ("panda", PANDA_FINGERS),
-                           ("talos_arm", [])] + [(f"chain_{n}", []) for n in (2, 5, 10, 20)])
+    with tempfile.TemporaryDirectory() as tmp:
+        chains = [(str(write_chain(n, tmp)), []) for n in (2, 5, 10, 20, 30, 40, 50)]
+        btimes = bounds_times([("planar_2dof", []), ("ur5", []), ("panda", PANDA_FINGERS),
+                               ("talos_arm", [])] + chains)
     print("real-time factors...", file=sys.stderr, flush=True)
     rtf = realtime_factors(2.0 if quick else 10.0)
     print("estimators...", file=sys.stderr, flush=True)
@@ -393,9 +412,11 @@ def report(rows, btimes, rtf, mem, cpp_note, real, est=()) -> str:
               "step (one RK4 step when the plant runs at the control rate, two at the default "
               "0.5 ms; or one semi-implicit Euler step), with logging every 100 steps.", "",
               "## Bounds estimation", "",
-              "| robot | nv | seconds | samples | evaluations |", "|---|---|---|---|---|"]
-    lines += [f"| {b['robot']} | {b['nv']} | {b['seconds']:.2f} | {b['samples']} | "
-              f"{b['evaluations']} |" for b in btimes]
+              "Default search (no budget); the second call reads the bounds cache.", "",
+              "| robot | nv | seconds | second call (s) | samples of M | samples of C | "
+              "evaluations |", "|---|---|---|---|---|---|---|"]
+    lines += [f"| {b['robot']} | {b['nv']} | {b['seconds']:.2f} | {b['cached_seconds']:.3f} | "
+              f"{b['samples']} | {b['coriolis_samples']} | {b['evaluations']} |" for b in btimes]
     lines += ["", "## Real-time factor (observer feedback, 1 kHz control)", "",
               "| scenario | plant step (ms) | integrator | simulated s per wall-clock s |",
               "|---|---|---|---|"]

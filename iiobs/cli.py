@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import os
 import sys
 import warnings
 from pathlib import Path
@@ -17,11 +18,13 @@ from .estimators import KINDS
 
 
 def _cmd_bounds(args: argparse.Namespace) -> int:
-    from .bounds import estimate_bounds
-    from .robot import load_robot
+    from .bounds import cached_bounds
 
-    robot = load_robot(args.source, locked_joints=args.lock)
-    bounds = estimate_bounds(robot, margin=args.margin, samples=args.samples)
+    _require_positive("--budget", args.budget, "seconds")
+    robot = _load(args, args.source)
+    robot.require_dynamics()
+    bounds = cached_bounds(robot, margin=args.margin, samples=args.samples, budget=args.budget,
+                           progress=True, cache=not args.no_cache)
     s = bounds.search
     if args.json:
         out = {"robot": robot.name, "nv": robot.nv, "joints": robot.joint_names}
@@ -33,12 +36,34 @@ def _cmd_bounds(args: argparse.Namespace) -> int:
     print(f"  lam1 = {bounds.lam1:.6g} kg m^2   (raw {s.lam1_raw:.6g} at q = {fmt(s.q_lam1)})")
     print(f"  lam2 = {bounds.lam2:.6g} kg m^2   (raw {s.lam2_raw:.6g} at q = {fmt(s.q_lam2)})")
     print(f"  c    = {bounds.c:.6g} kg m^2   (raw {s.c_raw:.6g} at q = {fmt(s.q_c)})")
+    when = "read from the cache" if s.cached else f"{s.seconds:.2f} s"
+    if s.budget is not None:
+        when += f" (budget {s.budget:g} s: {'complete' if s.complete else 'cut short'})"
     print(
-        f"  margin {s.margin:g}; {s.samples} samples, {s.refinements} local refinements, "
-        f"{s.evaluations} evaluations, {s.seconds:.2f} s; largest certified Coriolis bound at "
-        f"a sample {s.c_unfolding_max:.4g}"
+        f"  margin {s.margin:g}; {s.samples} samples of M and {s.coriolis_samples} of the "
+        f"Coriolis tensor, {s.refinements} local refinements, {s.evaluations} evaluations, "
+        f"{when}; largest certified Coriolis bound at a sample {s.c_unfolding_max:.4g}"
     )
     return 0
+
+
+def _load(args: argparse.Namespace, source: str):
+    """The robot of a command's robot options (see :func:`_robot_options`)."""
+    from .robot import load_robot
+
+    return load_robot(source, locked_joints=args.lock, chain=args.chain, armature=args.armature,
+                      frame=args.frame)
+
+
+def _robot_options(p: argparse.ArgumentParser, lock_help: str = "joints to lock") -> None:
+    p.add_argument("--lock", nargs="*", default=[], metavar="JOINT", help=lock_help)
+    p.add_argument("--chain", metavar="ROOT:TIP",
+                   help="keep only the joints from link ROOT to frame TIP (one arm of a tree); "
+                        "lock the rest")
+    p.add_argument("--armature", nargs="+", type=float, metavar="KG_M2",
+                   help="rotor inertia added to M's diagonal: one value or one per joint")
+    p.add_argument("--frame", help="the frame the human and the wall act at (default: the "
+                                   "chain's last)")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -55,12 +80,16 @@ def _require_positive(option: str, value: float | None, unit: str) -> None:
 
 @contextlib.contextmanager
 def _warnings_to_stderr():
-    """Run the body, then print each warning it raised as one 'iiobs: warning:' line."""
+    """Run the body, then print each warning it raised as one 'iiobs: warning:' line; a
+    command that fails prints its error line alone."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         yield
+    seen = set()
     for w in caught:
-        print(f"iiobs: warning: {w.message}", file=sys.stderr)
+        if str(w.message) not in seen:
+            seen.add(str(w.message))
+            print(f"iiobs: warning: {w.message}", file=sys.stderr)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -78,9 +107,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     setup = resolve(scenario, slave_override=args.slave)
     feedbacks = ["state", "observer"] if args.feedback == "both" else [args.feedback]
     runs = {}
-    with _warnings_to_stderr():
-        for fb in feedbacks:
-            runs[fb] = simulate(setup, fb, duration=args.duration, progress=True)
+    for fb in feedbacks:
+        runs[fb] = simulate(setup, fb, duration=args.duration, progress=True)
+        if runs[fb].interrupted:
+            break
     metrics: dict = {"scenario": scenario.name, "master": setup.master.name,
                      "slave": setup.slave.name, "nv": setup.master.nv}
     for fb, res in runs.items():
@@ -105,6 +135,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if "state_vs_observer_q1_rms" in metrics:
         print(f"state vs observer q_m1 RMS difference: {metrics['state_vs_observer_q1_rms']:.3g} rad")
     print(f"wrote {out}/metrics.json, logs (npz, csv) and {len(figures)} figures")
+    stopped = [f"{fb} at {res.interrupted}" for fb, res in runs.items() if res.interrupted]
+    if stopped:
+        print(f"iiobs: interrupted ({stopped[0]}): the files hold the series computed so far",
+              file=sys.stderr)
+        return 130
     return 0 if all(res.diverged is None for res in runs.values()) else 1
 
 
@@ -114,11 +149,11 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     _require_positive("--duration", args.duration, "seconds")
     _require_positive("--rate", args.rate, "Hz")
     entries = parse_pairs(args.sources, args.slave_of)
-    with _warnings_to_stderr():
-        rows = compare(entries, args.out, duration=args.duration, rate_hz=args.rate,
-                       kx_cap=args.kx_cap, realism=tuple(args.realism), seed=args.seed,
-                       estimators=tuple(args.estimators), tuned=args.tuned,
-                       lock=tuple(args.lock))
+    _output_dir(args.out)
+    rows = compare(entries, args.out, duration=args.duration, rate_hz=args.rate,
+                   kx_cap=args.kx_cap, realism=tuple(args.realism), seed=args.seed,
+                   estimators=tuple(args.estimators), tuned=args.tuned,
+                   lock=tuple(args.lock))
     table = Path(args.out) / ("comparison.md" if args.realism == ["ideal"] else "realism.md")
     print(table.read_text(), end="")
     print(f"wrote {args.out}/comparison.csv, {table.name} and figures")
@@ -151,9 +186,8 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     _require_positive("--duration", args.duration, "seconds")
     scenario = _scenario_of(args)
     seed = args.seed if args.seed is not None else scenario.realism.seed
-    with _warnings_to_stderr():
-        found, source = tune_on_run(scenario, names, seed=seed, duration=args.duration,
-                                    progress=True, slave=args.slave)
+    found, source = tune_on_run(scenario, names, seed=seed, duration=args.duration,
+                                progress=True, slave=args.slave)
     doc = tuned_document(found, source)
     lines = [f"Tuned on {source['scenario']} ({source['master']} / {source['slave']}), realism "
              f"{source['realism']}, seed {seed}: each candidate setting a {source['duration']:g} s "
@@ -170,21 +204,21 @@ def _cmd_tune(args: argparse.Namespace) -> int:
 
 def _log_setup(args: argparse.Namespace):
     """The log, its robot (width checked), trajectory, references and observer parameters."""
-    from .bounds import estimate_bounds
+    from .bounds import cached_bounds
     from .estimate import references, trajectory
     from .logs import check_width, load_log
-    from .robot import load_robot
 
     if not args.robot:
         raise IiobsError("a log needs --robot (the URDF or name of the logged arm)")
     log = load_log(args.log, time=args.time, q=args.q, tau=args.tau, velocity=args.velocity,
                    skip_bad=args.skip_bad, side=args.side)
-    robot = load_robot(args.robot, locked_joints=args.lock)
+    robot = _load(args, args.robot)
     check_width(log, robot)
     traj, n_stale = trajectory(log, args.stale)
     refs = references(traj, log.dq is not None)
     # the observer's own defaults (the paper's Section V constants) for everything but bounds
-    observer = {"bounds": estimate_bounds(robot, margin=args.margin)}
+    robot.require_dynamics()
+    observer = {"bounds": cached_bounds(robot, margin=args.margin, progress=True)}
     return log, robot, traj, n_stale, refs, observer
 
 
@@ -212,9 +246,8 @@ def _tune_log(args: argparse.Namespace, out: Path, names) -> int:
     train_until = args.train_until
     if train_until is None:
         train_until = float(traj.t[0] + 0.7 * (traj.t[-1] - traj.t[0]))
-    with _warnings_to_stderr():
-        rows, doc = tune_on_log(traj, robot, [n for n in names if n != "state"], train_until,
-                                observer, refs)
+    rows, doc = tune_on_log(traj, robot, [n for n in names if n != "state"], train_until,
+                            observer, refs)
     lines = [_log_summary(log, robot, traj, n_stale, args, refs) + f" Tuned on t < "
              f"{train_until:g} s against {next(iter(refs))}, evaluated on t >= {train_until:g} s.",
              "", "| estimator | knobs | reference | training RMS | RMS | p99 |",
@@ -247,18 +280,16 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
         knobs = _checked_knobs(load_tuned(args.tuned)["knobs"], args.tuned)
         note = f"knobs from {args.tuned}"
     if args.train_until is not None:
-        with _warnings_to_stderr():
-            tuned = tune_knobs(traj, robot, names, observer, args.train_until, friction, offset,
-                               settle=args.settle)
+        tuned = tune_knobs(traj, robot, names, observer, args.train_until, friction, offset,
+                           settle=args.settle)
         knobs = {n: t.knobs for n, t in tuned.items()}
         start = max(start, args.train_until)
         note = f"knobs tuned on t < {args.train_until:g} s, scored on t >= {args.train_until:g} s"
     mask = traj.t >= start
     if not mask.any():
         raise IiobsError(f"{log.source}: no samples to score after t = {start:g} s")
-    with _warnings_to_stderr():
-        rows, estimates = evaluate(traj, robot, names, knobs, observer, refs, mask, friction,
-                                   offset, progress=True)
+    rows, estimates = evaluate(traj, robot, names, knobs, observer, refs, mask, friction,
+                               offset, progress=True)
     header = [_log_summary(log, robot, traj, n_stale, args, refs),
               f"Scored after t = {start:g} s; {note}"
               + (f"; model-based estimators told the friction of {args.friction}"
@@ -274,17 +305,17 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     from .friction import save_friction
     from .identify import identify, write_urdf
     from .logs import check_width, load_log
-    from .robot import load_robot
 
     out = Path(args.out)
     if out.is_dir() or out.suffix.lower() != ".urdf":
         raise IiobsError(f"--out {out}: give the path of the URDF file to write (NAME.urdf)")
     if not out.resolve().parent.is_dir():
         raise IiobsError(f"--out {out}: folder {out.resolve().parent} does not exist")
+    _output_dir(str(out.resolve().parent))
     friction_path = out.with_suffix(".friction.json")
     log = load_log(args.log, time=args.time, q=args.q, tau=args.tau, velocity=args.velocity,
                    skip_bad=args.skip_bad, side=args.side)
-    robot = load_robot(args.robot, locked_joints=args.lock)
+    robot = _load(args, args.robot)
     check_width(log, robot)
     traj, n_stale = trajectory(log, args.stale)
     result = identify(robot, traj, holdout=args.holdout, regularization=args.regularization,
@@ -343,9 +374,19 @@ def _write_tuning(out: Path, doc: dict, lines: list[str]) -> int:
 
 
 def _output_dir(path: str) -> Path:
+    """The output folder, checked before any work: not a file, and inside a folder that can
+    be written (it is made when the results are written, so a refused command leaves
+    nothing behind)."""
     out = Path(path)
     if out.exists() and not out.is_dir():
-        raise IiobsError(f"{out}: exists and is not a folder")
+        raise IiobsError(f"--out {out}: exists and is not a folder")
+    existing = out
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise IiobsError(f"--out {out}: {existing} is a file, not a folder")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise IiobsError(f"--out {out}: cannot write in {existing} (permission denied)")
     return out
 
 
@@ -360,8 +401,15 @@ def _scenario_of(args: argparse.Namespace):
         scenario = paper_scenario()
     if args.realism is not None or args.seed is not None:
         scenario = scenario.with_realism(args.realism, args.seed)
+    robots = scenario.values["robots"]
     if args.lock:
-        scenario.values["robots"]["locked_joints"] = list(args.lock)
+        robots["locked_joints"] = list(args.lock)
+    for key in ("chain", "armature", "frame"):
+        if getattr(args, key) is not None:
+            robots[key] = getattr(args, key)
+    if args.budget is not None:
+        _require_positive("--budget", args.budget, "seconds")
+        scenario.values["observer"]["budget"] = args.budget
     return scenario
 
 
@@ -392,6 +440,12 @@ def _realism_options(p: argparse.ArgumentParser, several: bool) -> None:
                                               "scenario's, else 0)")
 
 
+def _budget_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--budget", type=float, metavar="S",
+                   help="seconds the bounds' search may take (default: no limit; a 30-joint "
+                        "arm takes about 3 s)")
+
+
 def _seed(text: str) -> int:
     if not text.isdigit():
         raise argparse.ArgumentTypeError(f"a seed is an integer >= 0, got {text!r}")
@@ -400,7 +454,7 @@ def _seed(text: str) -> int:
 
 def _log_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--robot", help="the logged arm (URDF path or name)")
-    p.add_argument("--lock", nargs="*", default=[], metavar="JOINT", help="joints to lock")
+    _robot_options(p)
     p.add_argument("--margin", type=float, default=0.05, help="bounds safety margin")
     p.add_argument("--time", default="t", help="CSV time column (default: t)")
     p.add_argument("--q", default="q*", help="CSV position columns, a glob (default: q*)")
@@ -424,16 +478,19 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bounds", help="lam1, lam2, c of a robot, computed from its model")
     p.add_argument("source", help="URDF path, bundled name or example-robot-data name")
     p.add_argument("--margin", type=float, default=0.05, help="safety margin (fraction)")
-    p.add_argument("--lock", nargs="*", default=[], metavar="JOINT", help="joints to lock")
+    _robot_options(p)
     p.add_argument("--samples", type=int, default=None, help="quasi-random samples")
+    _budget_option(p)
+    p.add_argument("--no-cache", action="store_true",
+                   help="compute even if the bounds of this model are in the cache")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(func=_cmd_bounds)
 
     p = sub.add_parser("run", help="delayed teleoperation (default: the paper's Section V)")
     p.add_argument("source", nargs="?", help="robot for master and slave (default: the paper's)")
     p.add_argument("--slave", help="a different slave robot (same nv)")
-    p.add_argument("--lock", nargs="*", default=[], metavar="JOINT",
-                   help="joints to lock (instead of the scenario's locked_joints)")
+    _robot_options(p, "joints to lock (instead of the scenario's locked_joints)")
+    _budget_option(p)
     p.add_argument("--scenario", help="scenario TOML file")
     p.add_argument("--feedback", choices=[*KINDS, "both"], default="both",
                    help="velocity for the controllers: an estimator, or 'both' (state feedback "
@@ -453,6 +510,7 @@ def build_parser() -> argparse.ArgumentParser:
     _realism_options(p, several=False)
     p.add_argument("--log", help="a log (CSV or NPZ) to tune on instead of a run")
     _log_options(p)
+    _budget_option(p)
     p.add_argument("--train-until", type=float, help="with --log: tune on t < T, evaluate on "
                                                      "the rest (default: 70 %% of the log)")
     p.add_argument("--estimators", nargs="+", choices=list(KINDS), default=list(KINDS),
@@ -519,7 +577,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return args.func(args)
+        with _warnings_to_stderr():
+            return args.func(args)
     except IiobsError as exc:
         print(f"iiobs: error: {exc}", file=sys.stderr)
         return 2

@@ -8,17 +8,18 @@ Units: rad (m for prismatic joints), rad/s, N m (N), kg m^2.
 from __future__ import annotations
 
 import difflib
-from importlib import resources
 import os
-import xml.etree.ElementTree as ET
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
+from importlib import resources
 from typing import Sequence
 
 import numpy as np
 import pinocchio as pin
 
 from .errors import IiobsError
+from .urdf import UrdfText, build_model, read_urdf
 
 #: URDF files shipped with iiobs (the paper's arm, generated chains), by stem name: the
 #: repository's robots/ folder, installed as the iiobs.robots package.
@@ -103,30 +104,10 @@ def _resolve(source: str | os.PathLike) -> _Source:
     )
 
 
-def _check_urdf_structure(urdf: Path) -> None:
-    """Fail early, naming the file and joint, where Pinocchio would give a C++ exception."""
-    try:
-        root = ET.parse(urdf).getroot()
-    except ET.ParseError as exc:
-        raise IiobsError(f"{urdf}: malformed XML ({exc})") from None
-    if root.tag != "robot":
-        raise IiobsError(f"{urdf}: not a URDF (root element <{root.tag}>, expected <robot>)")
-    for joint in root.iter("joint"):
-        kind = joint.get("type", "")
-        if kind in ("floating", "planar"):
-            raise IiobsError(
-                f"{urdf}: joint '{joint.get('name')}' is {kind}; iiobs handles fixed-base arms "
-                "with revolute, continuous and prismatic joints only"
-            )
-
-
-def _build_model(src: _Source) -> tuple[pin.Model, np.ndarray]:
+def _build_model(src: _Source) -> tuple[pin.Model, np.ndarray, UrdfText]:
     """The kinematic-dynamic model (no geometry: meshes are not needed) and its reference q."""
-    _check_urdf_structure(src.urdf)
-    try:
-        model = pin.buildModelFromUrdf(str(src.urdf))
-    except (RuntimeError, ValueError) as exc:
-        raise IiobsError(f"{src.urdf}: Pinocchio could not build a model: {exc}") from None
+    urdf = read_urdf(src.urdf)
+    model = build_model(urdf)
     q_ref = pin.neutral(model)
     if src.srdf is not None and src.srdf.is_file():
         if src.rotor_parameters:
@@ -137,7 +118,54 @@ def _build_model(src: _Source) -> tuple[pin.Model, np.ndarray]:
         pin.loadReferenceConfigurations(model, str(src.srdf), False)
         if src.ref_posture is not None and src.ref_posture in model.referenceConfigurations:
             q_ref = pin.normalize(model, model.referenceConfigurations[src.ref_posture].copy())
-    return model, q_ref
+    return model, q_ref, urdf
+
+
+#: Which frame a name means when several share it: a link's body frame first.
+_FRAME_PRIORITY = (pin.FrameType.BODY, pin.FrameType.FIXED_JOINT, pin.FrameType.JOINT,
+                   pin.FrameType.OP_FRAME, pin.FrameType.SENSOR)
+
+
+def find_frame(model: pin.Model, name: str, label: str) -> int:
+    """Index of the frame called ``name``: by type (body, fixed joint, joint) when names repeat;
+    an unknown name is an error listing close and valid names."""
+    for kind in _FRAME_PRIORITY:
+        if model.existFrame(name, kind):
+            return int(model.getFrameId(name, kind))
+    names = sorted({f.name for f in model.frames} - {"universe"})
+    close = difflib.get_close_matches(name, names, n=4, cutoff=0.4)
+    hint = f"; did you mean {', '.join(close)}?" if close else ""
+    listing = ", ".join(names[:40]) + (f" and {len(names) - 40} more" if len(names) > 40 else "")
+    raise IiobsError(f"{label}: unknown frame '{name}'{hint} (frames: {listing})")
+
+
+def tips(model: pin.Model) -> list[int]:
+    """Joints with no child joint: one per branch of the kinematic tree."""
+    parents = set(model.parents[1:])
+    return [j for j in range(1, model.njoints) if j not in parents]
+
+
+def chain_joints(model: pin.Model, spec: str, label: str) -> tuple[list[str], str]:
+    """For ``ROOT:TIP`` (or ``TIP``): the joints not on the path from link ROOT (default: the
+    world) to frame TIP, to be locked, and the TIP frame's name."""
+    root_name, _, tip_name = spec.rpartition(":")
+    if not tip_name:
+        raise IiobsError(f"{label}: --chain takes ROOT:TIP (link names), got {spec!r}")
+    tip = model.frames[find_frame(model, tip_name, label)].parentJoint
+    path = []
+    j = tip
+    while j != 0:
+        path.append(j)
+        j = model.parents[j]
+    if root_name:
+        root = model.frames[find_frame(model, root_name, label)].parentJoint
+        if root != 0 and root not in path:
+            raise IiobsError(f"{label}: --chain {spec}: '{tip_name}' is not below '{root_name}'")
+        path = path[: path.index(root)] if root in path else path
+    if not path:
+        raise IiobsError(f"{label}: --chain {spec}: no joint between '{root_name}' and "
+                         f"'{tip_name}'")
+    return [model.names[j] for j in range(1, model.njoints) if j not in path], tip_name
 
 
 def _lock(model: pin.Model, q_ref: np.ndarray, names: Sequence[str], label: str):
@@ -187,10 +215,7 @@ class Robot:
         for j in range(1, model.njoints):
             jm = model.joints[j]
             if jm.nv != 1 or jm.nq not in (1, 2):
-                raise IiobsError(
-                    f"{urdf}: joint '{model.names[j]}' ({jm.shortname()}) has {jm.nv} degrees of "
-                    "freedom; iiobs handles one-DOF joints (revolute, continuous, prismatic)"
-                )
+                raise IiobsError(_multi_dof_message(urdf, model.names[j], jm))
             (plain_q if jm.nq == 1 else cs_q).append(jm.idx_q)
             (plain_v if jm.nq == 1 else cs_v).append(jm.idx_v)
         self._plain_q, self._plain_v = np.array(plain_q, int), np.array(plain_v, int)
@@ -251,13 +276,9 @@ class Robot:
         return names[-1]
 
     def frame_id(self, frame: str) -> int:
-        """Index of a named frame, with a clear error listing close names when it does not exist."""
-        if not self.model.existFrame(frame):
-            names = [f.name for f in self.model.frames]
-            close = difflib.get_close_matches(frame, names, n=4, cutoff=0.4)
-            hint = f"; did you mean {', '.join(close)}?" if close else ""
-            raise IiobsError(f"{self.name}: unknown frame '{frame}'{hint}")
-        return int(self.model.getFrameId(frame))
+        """Index of a named frame (a link's body frame first when names repeat); an unknown
+        name is an error listing the valid ones."""
+        return find_frame(self.model, frame, self.name)
 
     def frame_position(self, q, frame: str | None = None) -> np.ndarray:
         """World position (m) of ``frame`` (default: :attr:`frame`, the end of the chain)."""
@@ -305,8 +326,77 @@ class Robot:
         v = self._vec("v", v)
         return 0.5 * float(v @ self.mass_matrix(q) @ v)
 
+    # ---- checks ------------------------------------------------------------------------
+    def subtree_masses(self) -> np.ndarray:
+        """Mass (kg) moved by each joint: its body and every body below it."""
+        model = self.model
+        mass = np.array([model.inertias[j].mass for j in range(model.njoints)])
+        for j in range(model.njoints - 1, 0, -1):
+            mass[model.parents[j]] += mass[j]
+        return mass[1:]
+
+    def require_dynamics(self, q: np.ndarray | None = None) -> None:
+        """Raise, saying why and what to do, unless M(q) (default: reference) is positive
+        definite; the smallest eigenvalue's direction names the joints at fault."""
+        q = self.q_reference if q is None else q
+        eigval, eigvec = np.linalg.eigh(self.mass_matrix(q))
+        if eigval[0] > 1e-10 * max(eigval[-1], 1e-300):
+            return
+        raise IiobsError(self.singular_mass_message(q, eigval[0], eigvec[:, 0]))
+
+    def singular_mass_message(self, q, smallest: float, direction: np.ndarray) -> str:
+        """Why M(q) has eigenvalue ``smallest`` along ``direction``, and the way forward."""
+        where = f"{self.name}: M(q) is singular"
+        if smallest < -1e-10:
+            return (f"{self.name}: M(q) is indefinite (eigenvalue {smallest:.3g} at q = "
+                    f"{np.round(q, 3).tolist()}): a link inertia is not physical (check the "
+                    "URDF's <inertia> values: each must be positive semidefinite)")
+        if np.all(self.subtree_masses() == 0) and not np.any(self.model.armature):
+            links = [f.name for f in self.model.frames
+                     if f.type == pin.FrameType.BODY and f.parentJoint > 0]
+            return (f"{self.name}: kinematic only: no link that a joint moves has mass ("
+                    f"{', '.join(links[:12])}{' ...' if len(links) > 12 else ''}); there are no "
+                    "dynamics to observe: use a description with <inertial> elements, or "
+                    "identify them from a recorded log (iiobs identify LOG --robot FILE --out "
+                    "NEW.urdf)")
+        culprits = [j for j in np.argsort(-np.abs(direction)) if abs(direction[j]) > 0.3]
+        masses = self.subtree_masses()
+        parts = []
+        massless = [self.joint_names[j] for j in culprits if masses[j] == 0]
+        heavy = [self.joint_names[j] for j in culprits if masses[j] > 0]
+        if massless:
+            parts.append(f"joint(s) {', '.join(massless)} move only links without mass: lock "
+                         f"them (--lock {' '.join(massless)}), as for a gripper's fingers, or "
+                         "give the links inertias")
+        if heavy:
+            parts.append(f"joint(s) {', '.join(heavy)} move mass with no inertia about their "
+                         "axis (point masses on it): add rotor inertia (--armature VALUE in "
+                         "kg m^2, or [robots] armature), as real actuators have")
+        return f"{where} (along {', '.join(self.joint_names[j] for j in culprits)}): " + "; ".join(parts)
+
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, nv={self.nv}, nq={self.nq}, frame={self.frame!r})"
+
+
+def _multi_dof_message(urdf: Path, name: str, jm) -> str:
+    kind = jm.shortname()
+    if kind in ("JointModelFreeFlyer", "JointModelPlanar"):
+        what = "a floating base" if kind == "JointModelFreeFlyer" else "a planar base"
+        return (f"{urdf}: joint '{name}' is {what}; iiobs needs a fixed base: make '{name}' a "
+                "fixed joint in the URDF (the base bolted to the world), or select one arm "
+                "below it with --chain ROOT:TIP, which locks it")
+    return (f"{urdf}: joint '{name}' ({kind}) has {jm.nv} degrees of freedom; iiobs handles "
+            "one-DOF joints (revolute, continuous, prismatic): lock it with --lock")
+
+
+def _armature(value, model: pin.Model, label: str) -> np.ndarray:
+    arr = np.atleast_1d(np.asarray(value, dtype=float))
+    if arr.size == 1:
+        arr = np.full(model.nv, float(arr[0]))
+    if arr.shape != (model.nv,) or not np.all(np.isfinite(arr) & (arr >= 0)):
+        raise IiobsError(f"{label}: armature must be one number or {model.nv} numbers (one per "
+                         f"joint, kg m^2), each >= 0, got {np.asarray(value).tolist()}")
+    return arr
 
 
 def load_robot(
@@ -314,22 +404,51 @@ def load_robot(
     locked_joints: Sequence[str] = (),
     frame: str | None = None,
     gravity: Sequence[float] | None = None,
+    chain: str | None = None,
+    armature: float | Sequence[float] | None = None,
 ) -> Robot:
     """Load a fixed-base robot from a URDF path, a bundled name or an example-robot-data name.
 
     ``locked_joints`` are removed with Pinocchio's reduced model, fixed at the reference
-    configuration (the SRDF's for example-robot-data robots, else zero). ``frame`` is the frame
-    used for interaction forces (default: the last frame on the last joint). ``gravity``
-    overrides the world gravity vector (m/s^2; Pinocchio's default is (0, 0, -9.81)).
+    configuration (the SRDF's for example-robot-data robots, else zero); so are joints that
+    ``<mimic>`` another (Pinocchio's dynamics would treat them as free), with a warning.
+    ``chain`` ("ROOT:TIP", link or frame names) keeps only the joints between ROOT (default: the
+    world) and TIP, which becomes the default frame. ``frame`` is the frame used for interaction
+    forces (default: the last frame on the last joint). ``gravity`` overrides the world gravity
+    (m/s^2; default (0, 0, -9.81)). ``armature`` (kg m^2, one number or one per joint after
+    locking) is rotor inertia added to M's diagonal, on top of any the SRDF gives.
     """
     src = _resolve(source)
-    model, q_ref = _build_model(src)
-    model, q_ref = _lock(model, q_ref, list(locked_joints), src.label)
+    model, q_ref, urdf = _build_model(src)
+    locks = list(locked_joints)
+    if urdf.unlimited:
+        warnings.warn(f"{src.label}: joint(s) {', '.join(urdf.unlimited)} have no position "
+                      "limits in the URDF: treated as unlimited", stacklevel=2)
+    if chain is not None:
+        off_chain, tip = chain_joints(model, chain, src.label)
+        locks += [j for j in off_chain if j not in locks]
+        frame = tip if frame is None else frame
+    mimic = {j: m for j, m in urdf.mimic.items() if j not in locks and model.existJointName(j)}
+    tree = len(tips(model)) > 1
+    model, q_ref = _lock(model, q_ref, locks + list(mimic), src.label)
+    if mimic:
+        warnings.warn(f"{src.label}: " + ", ".join(f"'{j}' mimics '{m}'" for j, m in mimic.items())
+                      + ": locked at the reference position (iiobs's dynamics have no mimic "
+                      "constraint)", stacklevel=2)
     if model.nv == 0:
         raise IiobsError(f"{src.label}: no movable joints (nothing to observe)")
+    if armature is not None:
+        model.armature = model.armature + _armature(armature, model, src.label)
     if gravity is not None:
         g = np.asarray(gravity, float)
         if g.shape != (3,):
             raise IiobsError(f"gravity must be a 3-vector, got shape {g.shape}")
         model.gravity.linear = g
-    return Robot(model, src.name, src.urdf, q_ref, frame)
+    robot = Robot(model, src.name, src.urdf, q_ref, frame)
+    if tree and frame is None and len(tips(model)) > 1:
+        names = [robot.model.names[j] for j in tips(model)]
+        warnings.warn(f"{src.label} is a tree with {len(names)} branches (ending at joints "
+                      f"{', '.join(names[:6])}{' ...' if len(names) > 6 else ''}): it runs as a "
+                      f"whole, the human acting at '{robot.frame}'; --chain ROOT:TIP selects "
+                      "one arm and locks the rest", stacklevel=2)
+    return robot

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from .bounds import Bounds, estimate_bounds
+from .bounds import Bounds, cached_bounds
 from .controller import PDGains, design_damping
 from .delay import ConstantDelay, DelayProfile, JitterDelay, SinusoidalDelay, TraceDelay
 from .environment import HumanForce, Wall
@@ -27,8 +27,8 @@ from .estimators import KINDS, build, check_knobs
 from .metrics import run_metrics
 from .realism import Realism, realism_from_table, realize, resolve_friction
 from .robot import Robot, load_robot
-from .schema import (BOOL, OPT_STR, POS, REQUIRED, STR, VEC3, is_num, num_or, num_vec_or,
-                     section, vec_or)
+from .schema import (BOOL, OPT_STR, POS, REQUIRED, STR, VEC3, is_num, nonneg_num_or_vec,
+                     num_or, num_vec_or, section, vec_or)
 from .teleop import Teleoperator, TeleopResult, require_same_nv
 
 if sys.version_info >= (3, 11):
@@ -47,6 +47,9 @@ SCHEMA: dict[str, dict[str, tuple]] = {
         "slave": (None, OPT_STR, "a URDF path or robot name"),
         "locked_joints": ([], lambda v: isinstance(v, list) and all(map(STR, v)), "a list of joint names"),
         "frame": (None, OPT_STR, "a frame name"),
+        "chain": (None, lambda v: v is None or (isinstance(v, str) and ":" in v),
+                  "'ROOT:TIP' (link or frame names)"),
+        "armature": (0.0, nonneg_num_or_vec, "a number or a list of numbers >= 0 (kg m^2)"),
         "gravity": (True, BOOL, "true or false"),
     },
     "initial": {
@@ -60,7 +63,8 @@ SCHEMA: dict[str, dict[str, tuple]] = {
         "plant_dt": ("auto", num_or("auto"), "'auto' or a number > 0"),
         "integrator": ("rk4", lambda v: v in ("rk4", "semi_implicit_euler"),
                        "'rk4' or 'semi_implicit_euler'"),
-        "p": (100.0, num_vec_or("inertia"), "a number, a list, or 'inertia'"),
+        "p": (100.0, num_vec_or("inertia", "effective_inertia"),
+              "a number, a list, 'inertia' or 'effective_inertia'"),
         "bandwidth": (10.0, POS, "a number > 0 (rad/s)"),
         "k_master": ("eq14", num_vec_or("eq14"), "a number, a list, or 'eq14'"),
         "k_slave": ("eq14", num_vec_or("eq14"), "a number, a list, or 'eq14'"),
@@ -73,6 +77,8 @@ SCHEMA: dict[str, dict[str, tuple]] = {
     "observer": {
         "bounds": ("estimate", lambda v: v == "estimate" or isinstance(v, dict), "'estimate' or {lam1, lam2, c}"),
         "margin": (0.05, lambda v: is_num(v) and 0 <= v < 1, "a fraction in [0, 1)"),
+        "budget": ("none", lambda v: v == "none" or (is_num(v) and v > 0),
+                   "'none' or a number > 0 (s, for estimating the bounds)"),
         "cr": (1.0, POS, "a number > 0"),
         "kr": (5.0, POS, "a number > 0"),
         "eps": (0.1, lambda v: is_num(v) and 0 < v < 1, "a number in (0, 1)"),
@@ -271,7 +277,9 @@ def mobility_axis(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, float]:
     mobility = np.diag(J @ np.linalg.solve(robot.mass_matrix(q), J.T))
     i = int(np.argmax(mobility))
     if mobility[i] <= 0:
-        raise IiobsError(f"{robot.name}: frame {robot.frame} cannot move at the start pose")
+        raise IiobsError(f"{robot.name}: frame '{robot.frame}' cannot move at the start pose "
+                         "(it lies on the axes of the joints before it): choose another with "
+                         "--frame (or [robots] frame), or another start ([initial] q_master)")
     return np.eye(3)[i], 1.0 / mobility[i]
 
 
@@ -316,15 +324,21 @@ def model_friction(realism: Realism, robot: Robot, who: str):
     return resolve_friction(realism.friction if spec == "plant" else spec, robot, who)
 
 
-def resolve(scenario: Scenario, slave_override: str | None = None) -> Setup:
-    """Load the robots, compute what is 'auto', and check the delays and gains."""
+def resolve(scenario: Scenario, slave_override: str | None = None,
+            progress: bool = False) -> Setup:
+    """Load the robots, compute what is 'auto', and check the delays and gains. Estimated
+    bounds come from the bounds cache when the same model was seen before; ``progress`` shows
+    their search on a terminal."""
     sc, src = scenario, scenario.source
     rob = sc["robots"]
     gravity = None if rob["gravity"] else (0.0, 0.0, 0.0)
 
     def load(name: str) -> Robot:
-        return load_robot(name, locked_joints=rob["locked_joints"], frame=rob["frame"],
-                          gravity=gravity)
+        robot = load_robot(name, locked_joints=rob["locked_joints"], frame=rob["frame"],
+                           gravity=gravity, chain=rob["chain"],
+                           armature=rob["armature"] or None)
+        robot.require_dynamics()
+        return robot
 
     # Two loads even for one model: each plant needs its own Pinocchio data.
     master = load(rob["master"])
@@ -352,26 +366,29 @@ def resolve(scenario: Scenario, slave_override: str | None = None) -> Setup:
                 raise IiobsError(f"{src}: [observer] bounds takes lam1, lam2, c, got {sorted(spec)}")
             return Bounds(**{k: float(v) for k, v in spec.items()})
         if robot.name not in cache:
-            cache[robot.name] = estimate_bounds(robot, margin=ob["margin"])
+            budget = None if ob["budget"] == "none" else ob["budget"]
+            cache[robot.name] = cached_bounds(robot, margin=ob["margin"], budget=budget,
+                                              progress=progress)
         return cache[robot.name]
 
     ctl = sc["control"]
-    if ctl["p"] == "inertia":
-        # Beyond the paper: per-joint p = bandwidth^2 * M_jj at the start (geometric mean of
-        # both arms), so one rule moves a 1 kg m^2 shoulder and a 1e-3 kg m^2 wrist alike, with
-        # omega_j = p_j / 2, the choice that makes Eq. 14 cheapest for each joint.
-        mm = np.sqrt(np.diag(master.mass_matrix(q0m)) * np.diag(slave.mass_matrix(q0s)))
-        p = ctl["bandwidth"] ** 2 * mm
-        omega_m = omega_s = p / 2
-    else:
-        p = np.asarray(ctl["p"], float)
-        omega_m, omega_s = ctl["omega_master"], ctl["omega_slave"]
-    km, ks = design_damping(dm.dbar, ds.dbar, p, omega_m, omega_s, ctl["alpha_master"],
-                            ctl["alpha_slave"])
-    if ctl["k_master"] != "eq14":
-        km = ctl["k_master"]
-    if ctl["k_slave"] != "eq14":
-        ks = ctl["k_slave"]
+    rule = ctl["p"] if isinstance(ctl["p"], str) else None
+    p, omega_m, omega_s, km, ks = _gains(ctl, rule, master, slave, q0m, q0s, dm, ds)
+    dt = 1.0 / ctl["rate_hz"]
+    stiff = _damping_step(master, q0m, km, dt), _damping_step(slave, q0s, ks, dt)
+    if rule == "inertia" and max(stiff) >= 1.0:
+        warnings.warn(f"{src}: gains by p = 'inertia' would make the {ctl['rate_hz']:g} Hz loop "
+                      f"overshoot (dt x largest eigenvalue of M^-1 K = {max(stiff):.3g}; above 1 "
+                      "the held damping overshoots, above 2 it diverges): using p = "
+                      "'effective_inertia'", stacklevel=2)
+        p, omega_m, omega_s, km, ks = _gains(ctl, "effective_inertia", master, slave, q0m,
+                                             q0s, dm, ds)
+        stiff = _damping_step(master, q0m, km, dt), _damping_step(slave, q0s, ks, dt)
+    if max(stiff) >= 2.0:
+        raise IiobsError(
+            f"{src}: the damping is too stiff for the {ctl['rate_hz']:g} Hz control loop: dt x "
+            f"largest eigenvalue of M^-1 K = {max(stiff):.3g} at the start pose (must be < 2); "
+            "lower [control] p or bandwidth, set k_master/k_slave, or raise rate_hz")
 
     def as_gain(v):
         arr = np.atleast_1d(np.asarray(v, float))
@@ -409,6 +426,42 @@ def resolve(scenario: Scenario, slave_override: str | None = None) -> Setup:
     _check_realism(sc.realism, {"master": master, "slave": slave}, src)
     return Setup(sc, master, slave, bounds_of(master), bounds_of(slave), gains, dm, ds,
                  human, wall, q0m, q0s, v0m, v0s)
+
+
+def _gains(ctl: dict, rule: str | None, master: Robot, slave: Robot, q0m, q0s, dm, ds):
+    """p, omega_master, omega_slave, k_master, k_slave (Eq. 14 unless given) for a rule.
+
+    Beyond the paper, per-joint p = bandwidth^2 * m_j, with omega_j = p_j / 2, the choice that
+    makes Eq. 14 cheapest for each joint; m_j (geometric mean of both arms at the start) is
+    M_jj for 'inertia', and for 'effective_inertia' 1 / (M^-1)_jj, the inertia joint j feels
+    when the others move freely: on long chains M_jj is far larger (the whole arm about the
+    shoulder) and its damping would outrun the control rate.
+    """
+    if rule is None:
+        p = np.asarray(ctl["p"], float)
+        omega_m, omega_s = ctl["omega_master"], ctl["omega_slave"]
+    else:
+        def m_of(robot: Robot, q):
+            M = robot.mass_matrix(q)
+            return np.diag(M) if rule == "inertia" else 1.0 / np.diag(np.linalg.inv(M))
+
+        p = ctl["bandwidth"] ** 2 * np.sqrt(m_of(master, q0m) * m_of(slave, q0s))
+        omega_m = omega_s = p / 2
+    km, ks = design_damping(dm.dbar, ds.dbar, p, omega_m, omega_s, ctl["alpha_master"],
+                            ctl["alpha_slave"])
+    if ctl["k_master"] != "eq14":
+        km = ctl["k_master"]
+    if ctl["k_slave"] != "eq14":
+        ks = ctl["k_slave"]
+    return p, omega_m, omega_s, km, ks
+
+
+def _damping_step(robot: Robot, q: np.ndarray, k, dt: float) -> float:
+    """dt times the largest eigenvalue of M(q)^-1 K: the damping torque, held over a control
+    period, is stable only below 2 (explicit Euler on qdd = -M^-1 K qd)."""
+    k = np.broadcast_to(np.asarray(k, float), (robot.nv,))
+    return float(dt * np.abs(np.linalg.eigvals(np.linalg.solve(robot.mass_matrix(q),
+                                                               np.diag(k)))).max())
 
 
 def observer_parameters(setup: Setup, side: str) -> dict:

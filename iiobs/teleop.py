@@ -106,6 +106,8 @@ class TeleopResult:
     info: dict
     metrics: dict = field(default_factory=dict)
     diverged: str | None = None
+    #: where Ctrl-C stopped the run ("t = ... s"); the series hold what was computed
+    interrupted: str | None = None
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.series[name]
@@ -322,46 +324,51 @@ class Teleoperator:
         wall_start = time.perf_counter()
         last_report = -1
         tty = progress and sys.stderr.isatty()
-        for k in range(steps + 1):
-            t = k * control_dt
-            if k > 0:
-                try:
-                    self._estimate(m, t, qm, vm, m.u_meas, control_dt)
-                    self._estimate(s, t, qs, vs, s.u_meas, control_dt)
-                except IiobsError as exc:
-                    diverged = f"t = {t:.4f} s: {exc}"
+        interrupted = None
+        k = 0
+        try:
+            for k in range(steps + 1):
+                t = k * control_dt
+                if k > 0:
+                    try:
+                        self._estimate(m, t, qm, vm, m.u_meas, control_dt)
+                        self._estimate(s, t, qs, vs, s.u_meas, control_dt)
+                    except IiobsError as exc:
+                        diverged = f"t = {t:.4f} s: {exc}"
+                        break
+                m.y = qm if m.sensor is None else m.sensor.y
+                s.y = qs if s.sensor is None else s.sensor.y
+                ym, ys = m.y, s.y
+                ch_m.send(t, ym)
+                ch_s.send(t, ys)
+                q_sd = ch_s.receive(t)
+                q_md = ch_m.receive(t)
+                gm = m.robot.gravity(ym) if self.gravity_compensation else 0.0
+                gs = s.robot.gravity(ys) if self.gravity_compensation else 0.0
+                pd_torque(m.tau, ym, m.estimator.xh, q_sd, self.p, m.k, gm)
+                pd_torque(s.tau, ys, s.estimator.xh, q_md, self.p, s.k, gs)
+                tau_h = self._interaction(m, t, qm, vm)
+                tau_e = self._interaction(s, t, qs, vs)
+                m.interaction, s.interaction = tau_h, tau_e
+                contact = self.wall is not None and self.wall.penetration(s.position()) > 0.0
+                np.add(m.tau, tau_h if self.measure_interaction else 0.0, out=u_m)
+                np.add(s.tau, tau_e if self.measure_interaction else 0.0, out=u_s)
+                m.u_meas = u_m if m.sensor is None else m.sensor.torque(u_m)
+                s.u_meas = u_s if s.sensor is None else s.sensor.torque(u_s)
+                if k % log_every == 0:
+                    log.record(self, t, qm, qs, vm, vs, contact, ch_m.last_delay, ch_s.last_delay)
+                if k == steps:
                     break
-            m.y = qm if m.sensor is None else m.sensor.y
-            s.y = qs if s.sensor is None else s.sensor.y
-            ym, ys = m.y, s.y
-            ch_m.send(t, ym)
-            ch_s.send(t, ys)
-            q_sd = ch_s.receive(t)
-            q_md = ch_m.receive(t)
-            gm = m.robot.gravity(ym) if self.gravity_compensation else 0.0
-            gs = s.robot.gravity(ys) if self.gravity_compensation else 0.0
-            pd_torque(m.tau, ym, m.estimator.xh, q_sd, self.p, m.k, gm)
-            pd_torque(s.tau, ys, s.estimator.xh, q_md, self.p, s.k, gs)
-            tau_h = self._interaction(m, t, qm, vm)
-            tau_e = self._interaction(s, t, qs, vs)
-            m.interaction, s.interaction = tau_h, tau_e
-            contact = self.wall is not None and self.wall.penetration(s.position()) > 0.0
-            np.add(m.tau, tau_h if self.measure_interaction else 0.0, out=u_m)
-            np.add(s.tau, tau_e if self.measure_interaction else 0.0, out=u_s)
-            m.u_meas = u_m if m.sensor is None else m.sensor.torque(u_m)
-            s.u_meas = u_s if s.sensor is None else s.sensor.torque(u_s)
-            if k % log_every == 0:
-                log.record(self, t, qm, qs, vm, vs, contact, ch_m.last_delay, ch_s.last_delay)
-            if k == steps:
-                break
-            qm, vm = advance(m, t, qm, vm, h, substeps, tau_h)
-            qs, vs = advance(s, t, qs, vs, h, substeps, tau_e)
-            diverged = _blown_up(t + control_dt, qm, vm, qs, vs)
-            if diverged:
-                break
-            if tty and (pct := int(100 * k / steps)) != last_report:
-                last_report = pct
-                print(f"\r{label} {pct:3d}% (t = {t:.1f} s)", end="", file=sys.stderr, flush=True)
+                qm, vm = advance(m, t, qm, vm, h, substeps, tau_h)
+                qs, vs = advance(s, t, qs, vs, h, substeps, tau_e)
+                diverged = _blown_up(t + control_dt, qm, vm, qs, vs)
+                if diverged:
+                    break
+                if tty and (pct := int(100 * k / steps)) != last_report:
+                    last_report = pct
+                    print(f"\r{label} {pct:3d}% (t = {t:.1f} s)", end="", file=sys.stderr, flush=True)
+        except KeyboardInterrupt:
+            interrupted = f"t = {k * control_dt:.4f} s"
         if tty:
             print(f"\r{label} done in {time.perf_counter() - wall_start:.1f} s".ljust(50),
                   file=sys.stderr)
@@ -386,7 +393,7 @@ class Teleoperator:
                        "channel_in": ch.stats() if isinstance(ch, PacketChannel) else None,
                        "friction": side.friction.as_dict() if side.friction else None}
                 for role, side, ch in (("master", m, ch_s), ("slave", s, ch_m))}
-        return TeleopResult(t_arr, series, info, diverged=diverged)
+        return TeleopResult(t_arr, series, info, diverged=diverged, interrupted=interrupted)
 
 
 def _blown_up(t: float, qm, vm, qs, vs) -> str | None:

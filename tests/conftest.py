@@ -29,6 +29,15 @@ def random_state(r: iiobs.Robot, rng: np.random.Generator, speed: float = 1.0):
     return rng.uniform(lo, hi), speed * rng.standard_normal(r.nv)
 
 
+@pytest.fixture(autouse=True, scope="session")
+def _bounds_cache(tmp_path_factory):
+    """Bounds cached in a fresh folder: never the user's cache, never a stale entry."""
+    patch = pytest.MonkeyPatch()
+    patch.setenv("IIOBS_CACHE_DIR", str(tmp_path_factory.mktemp("bounds-cache")))
+    yield
+    patch.undo()
+
+
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(12345)

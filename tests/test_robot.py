@@ -93,13 +93,15 @@ def test_continuous_joints_use_unwrapped_angles(rng):
 
 
 def test_locking_panda_fingers_gives_the_arm_block(rng):
-    full = iiobs.load_robot("panda")
+    # the second finger mimics the first: locked on load, with a warning, not left free
+    with pytest.warns(UserWarning, match="'panda_finger_joint2' mimics 'panda_finger_joint1'"):
+        full = iiobs.load_robot("panda")
     arm = robot("panda")
-    assert full.nv == 9 and arm.nv == 7
+    assert full.nv == 8 and arm.nv == 7 and full.joint_names[-1] == "panda_finger_joint1"
     assert not set(PANDA_FINGERS) & set(arm.joint_names)
     q7, _ = random_state(arm, rng)
-    q9 = np.concatenate([q7, full.q_reference[7:]])
-    np.testing.assert_allclose(arm.mass_matrix(q7), full.mass_matrix(q9)[:7, :7], atol=1e-12)
+    q8 = np.concatenate([q7, full.q_reference[7:]])
+    np.testing.assert_allclose(arm.mass_matrix(q7), full.mass_matrix(q8)[:7, :7], atol=1e-12)
     assert arm.frame == "panda_hand_tcp"
 
 
@@ -158,7 +160,7 @@ def test_missing_meshes_do_not_matter(tmp_path):
          "<parent link='a'/><child link='b'/></joint></robot>", "no movable joints"),
         (f"<robot name='x'><link name='a'/>{LINK.format('b')}<joint name='base_float' "
          "type='floating'><parent link='a'/><child link='b'/></joint></robot>",
-         "joint 'base_float' is floating"),
+         "joint 'base_float' is a floating base.*--chain"),
     ],
 )
 def test_bad_urdf_files(tmp_path, text, match):

@@ -1,0 +1,172 @@
+"""A URDF read and checked before Pinocchio sees it, so that every problem is one line.
+
+urdfdom (Pinocchio's parser) prints its reasons to the process's stderr and raises a generic
+"does not contain a valid URDF model"; the checks here name the file, the joint or link, and the
+way forward. Two things are repaired rather than refused, each with a warning: revolute and
+prismatic joints without position limits (URDF requires ``<limit lower upper>``; many files
+omit it) become unlimited, and ``<mimic>`` joints are reported so the loader can lock them.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import IiobsError
+
+JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
+
+
+@dataclass
+class UrdfText:
+    """What the loader needs from a URDF beyond Pinocchio's model."""
+
+    path: Path
+    #: the XML to build from: the file's own text, or the text with limits repaired
+    xml: str
+    #: joints (revolute or prismatic) whose missing position limits were made unlimited
+    unlimited: list[str] = field(default_factory=list)
+    #: joint -> the joint it mimics
+    mimic: dict[str, str] = field(default_factory=dict)
+    #: links without mass (no <inertial>, or mass 0)
+    massless: list[str] = field(default_factory=list)
+    #: every link, and every link with an <inertial> element
+    links: list[str] = field(default_factory=list)
+    with_inertial: list[str] = field(default_factory=list)
+
+
+def _number(text: str | None, where: str) -> float | None:
+    if text is None:
+        return None
+    try:
+        return float(text)
+    except ValueError:
+        raise IiobsError(f"{where} is not a number: {text!r}") from None
+
+
+def read_urdf(path: Path) -> UrdfText:
+    """Parse and check ``path``; repair missing limits. Raises IiobsError naming the problem."""
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise IiobsError(f"{path}: cannot read ({exc})") from None
+    if not text.strip():
+        raise IiobsError(f"{path}: empty file (a URDF is an XML <robot> element)")
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as exc:
+        raise IiobsError(f"{path}: malformed XML ({exc})") from None
+    if root.tag != "robot":
+        hint = " (an SDF file: convert it to URDF, e.g. with sdformat_urdf)" if root.tag == "sdf" else ""
+        raise IiobsError(f"{path}: not a URDF (root element <{root.tag}>, expected <robot>){hint}")
+    out = UrdfText(path, text)
+    links = [link.get("name", "") for link in root.findall("link")]
+    out.links = links
+    for link in root.findall("link"):
+        name = link.get("name", "")
+        inertial = link.find("inertial")
+        mass_el = None if inertial is None else inertial.find("mass")
+        mass = _number(None if mass_el is None else mass_el.get("value"),
+                       f"{path}: link '{name}' mass")
+        if inertial is not None:
+            out.with_inertial.append(name)
+        if mass is not None and not mass >= 0:
+            raise IiobsError(f"{path}: link '{name}' has mass {mass:g} kg; masses must be >= 0")
+        if mass is None or mass == 0:
+            out.massless.append(name)
+    known = set(links)
+    children: dict[str, str] = {}
+    repaired = False
+    for joint in root.findall("joint"):
+        name, kind = joint.get("name", ""), joint.get("type", "")
+        where = f"{path}: joint '{name}'"
+        if kind not in JOINT_TYPES:
+            raise IiobsError(f"{where} has type {kind!r}; URDF joint types are "
+                             f"{', '.join(JOINT_TYPES)}")
+        for role in ("parent", "child"):
+            el = joint.find(role)
+            link = None if el is None else el.get("link")
+            if link is None:
+                raise IiobsError(f"{where} has no <{role} link=...>")
+            if link not in known:
+                raise IiobsError(f"{where}: {role} link '{link}' is not defined in the file")
+        child = joint.find("child").get("link")
+        if child in children:
+            raise IiobsError(f"{where}: link '{child}' is already the child of joint "
+                             f"'{children[child]}' (a URDF is a tree)")
+        children[child] = name
+        axis = joint.find("axis")
+        if kind not in ("fixed", "floating") and axis is not None:
+            xyz = (axis.get("xyz") or "1 0 0").split()
+            values = [_number(v, f"{where} axis") for v in xyz]
+            if len(values) != 3 or not np.linalg.norm(values) > 0:
+                raise IiobsError(f"{where} has axis {axis.get('xyz')!r}; give a nonzero 3-vector")
+        mimic = joint.find("mimic")
+        if mimic is not None and kind != "fixed":
+            out.mimic[name] = mimic.get("joint", "?")
+        if kind in ("revolute", "prismatic"):
+            repaired |= _check_limits(joint, where, out)
+    roots = [link for link in links if link not in children]
+    if len(roots) != 1:
+        what = "no root link (the joints form a loop)" if not roots else (
+            f"{len(roots)} root links ({', '.join(roots[:6])}): a URDF is one tree; join them "
+            "with a fixed joint, or keep one in its own file")
+        raise IiobsError(f"{path}: {what}")
+    if repaired:
+        out.xml = ET.tostring(root, encoding="unicode")
+    return out
+
+
+def _check_limits(joint: ET.Element, where: str, out: UrdfText) -> bool:
+    """Check or repair a revolute/prismatic joint's limits; True when the XML was changed."""
+    limit = joint.find("limit")
+    lower = upper = None
+    if limit is not None:
+        lower = _number(limit.get("lower"), f"{where} lower limit")
+        upper = _number(limit.get("upper"), f"{where} upper limit")
+    if lower is not None and upper is not None:
+        if lower > upper:
+            raise IiobsError(f"{where}: lower limit {lower:g} is above upper limit {upper:g}; "
+                             "swap them in the URDF")
+        return False
+    # urdfdom refuses a missing <limit> and reads missing bounds as 0: mark the joint
+    # unlimited, with finite placeholders for the parser (the loader sets +-inf after).
+    if limit is None:
+        limit = ET.SubElement(joint, "limit", effort="0", velocity="0")
+    limit.set("lower", str(-1.0) if lower is None else str(lower))
+    limit.set("upper", str(1.0) if upper is None else str(upper))
+    out.unlimited.append(joint.get("name", ""))
+    return True
+
+
+def build_model(urdf: UrdfText) -> pin.Model:
+    """Pinocchio's model of a checked URDF, urdfdom's own stderr captured into the error."""
+    fd = 2
+    saved = os.dup(fd)
+    with tempfile.TemporaryFile(mode="w+") as sink:
+        os.dup2(sink.fileno(), fd)
+        try:
+            model = pin.buildModelFromXML(urdf.xml)
+        except (RuntimeError, ValueError) as exc:
+            model, error = None, exc
+        finally:
+            os.dup2(saved, fd)
+            os.close(saved)
+        sink.seek(0)
+        printed = " ".join(line.strip() for line in sink.read().splitlines()
+                           if line.strip() and not line.strip().startswith("at line"))
+    if model is None:
+        reason = printed.removeprefix("Error:").strip() or " ".join(str(error).split())
+        raise IiobsError(f"{urdf.path}: Pinocchio could not build a model: {reason}")
+    for name in urdf.unlimited:
+        if model.existJointName(name):
+            j = model.joints[model.getJointId(name)]
+            model.lowerPositionLimit[j.idx_q] = -np.inf
+            model.upperPositionLimit[j.idx_q] = np.inf
+    return model

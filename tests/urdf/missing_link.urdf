@@ -1,0 +1,8 @@
+<?xml version="1.0"?>
+<!-- joint j2's child link l2_typo is not defined -->
+<robot name="missing_link">
+  <link name="base"/>
+  <link name="l1"><inertial><origin xyz="0 0 0.15"/><mass value="1.0"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.002"/></inertial></link>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><origin xyz="0 0 0.3"/><axis xyz="0 1 0"/><limit lower="-2.5" upper="2.5" effort="100" velocity="3"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2_typo"/><origin xyz="0 0 0.3"/><axis xyz="0 1 0"/><limit lower="-2.5" upper="2.5" effort="100" velocity="3"/></joint>
+</robot>

@@ -1,0 +1,7 @@
+<?xml version="1.0"?>
+<!-- a joint of type spherical, which URDF does not have -->
+<robot name="unknown_joint_type">
+  <link name="base"/>
+  <link name="l1"><inertial><origin xyz="0 0 0.15"/><mass value="1.0"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.002"/></inertial></link>
+  <joint name="j1" type="spherical"><parent link="base"/><child link="l1"/><origin xyz="0 0 0.3"/><axis xyz="0 1 0"/><limit lower="-2.5" upper="2.5" effort="100" velocity="3"/></joint>
+</robot>
