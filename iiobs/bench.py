@@ -181,6 +181,29 @@ def bounds_times(names) -> list[dict]:
     return rows
 
 
+def sweep_throughput(points: int = 8, seconds: float = 2.0) -> list[dict]:
+    """Points per minute of one grid (the paper's scenario, ``seconds`` per run, realism
+    typical, one seed per point) on 1 and 2 local processes and a 2-process Dask
+    LocalCluster; each executor's start-up included, as a user pays it."""
+    from .sweep import parse_sweep, run_sweep
+
+    sweep = parse_sweep({"duration": seconds, "base": {"control": {"log_every": 10}},
+                         "axes": {"realism": ["typical"], "seed": list(range(points))}},
+                        "bench sweep")
+    rows = []
+    for label, workers, dask in (("local, 1 process", 1, None), ("local, 2 processes", 2, None),
+                                 ("Dask LocalCluster, 2 processes", 2, "local")):
+        with tempfile.TemporaryDirectory() as tmp:
+            start = time.perf_counter()
+            run_sweep(sweep, tmp, workers=workers, dask=dask, progress=False)
+            wall = time.perf_counter() - start
+        rows.append({"executor": label, "points": points, "seconds": wall,
+                     "per_minute": 60 * points / wall})
+    pool = rows[1]["seconds"]
+    rows[2]["overhead"] = rows[2]["seconds"] / pool - 1
+    return rows
+
+
 def realtime_factors(seconds: float) -> list[dict]:
     rows = []
     for label, make, locked in (("paper (planar_2dof)", paper_scenario, []),
@@ -360,7 +383,9 @@ def run(out: Path, quick: bool = False) -> str:
     real = realism_costs(0.5 if quick else 3.0)
     print("memory of a long run...", file=sys.stderr, flush=True)
     mem = memory(60.0 if quick else 600.0, 10)
-    text = report(rows, btimes, rtf, mem, cpp_note, real, est)
+    print("sweep throughput...", file=sys.stderr, flush=True)
+    sweeps = sweep_throughput(4 if quick else 8, 1.0 if quick else 3.0)
+    text = report(rows, btimes, rtf, mem, cpp_note, real, est, sweeps)
     out.mkdir(parents=True, exist_ok=True)
     (out / "RESULTS.md").write_text(text)
     _plot(rows, out / "cost_vs_n.png")
@@ -371,7 +396,7 @@ def _f(x, fmt="{:.2f}") -> str:
     return "n/a" if x is None else fmt.format(x)
 
 
-def report(rows, btimes, rtf, mem, cpp_note, real, est=()) -> str:
+def report(rows, btimes, rtf, mem, cpp_note, real, est=(), sweeps=()) -> str:
     cpu = platform.processor() or platform.machine()
     try:
         model = next(line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
@@ -442,6 +467,15 @@ def report(rows, btimes, rtf, mem, cpp_note, real, est=()) -> str:
               "|---|---|---|---|---|"]
     lines += [f"| {r['scenario']} | {r['log_every']} | {r['realism']} | {r['step_us']:.1f} | "
               f"{r['ratio']:.2f} |" for r in real]
+    if sweeps:
+        lines += ["", "## Sweep throughput", "",
+                  f"One grid of {sweeps[0]['points']} points (the paper's scenario under typical "
+                  "realism, one seed each), start-up of each executor included.", "",
+                  "| executor | seconds | points per minute | vs the local pool |",
+                  "|---|---|---|---|"]
+        lines += [f"| {r['executor']} | {r['seconds']:.1f} | {r['per_minute']:.1f} | "
+                  + (f"{100 * r['overhead']:+.0f} %" if "overhead" in r else "") + " |"
+                  for r in sweeps]
     lines += ["", "## Memory", "",
               f"{mem['seconds']:.0f} s of the paper's scenario at 1 kHz, logging every "
               f"{mem['log_every']} steps ({mem['samples']} samples): the time series take "

@@ -95,7 +95,7 @@ def _warnings_to_stderr():
 def _cmd_run(args: argparse.Namespace) -> int:
     from .metrics import compare_q1
     from .plots import run_figures
-    from .scenario import resolve, simulate
+    from .scenario import resolve, scenario_data, simulate
 
     _require_positive("--duration", args.duration, "seconds")
     out = _output_dir(args.out)
@@ -121,6 +121,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
         metrics["state_vs_observer_q1_rms"] = compare_q1(runs["state"], runs["observer"])
     figures = run_figures(runs, out, f"{scenario.name}: {setup.master.name} / {setup.slave.name}")
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=_json_default))
+    if args.slave:
+        setup.scenario.values["robots"]["slave"] = args.slave
+    (out / "scenario.json").write_text(json.dumps(scenario_data(setup.scenario), indent=1))
     for fb, res in runs.items():
         m = res.metrics
         line = (f"{fb:>17}: stable={m['stable']} sync_error_max={m['sync_error_max']:.4f} rad "
@@ -135,6 +138,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if "state_vs_observer_q1_rms" in metrics:
         print(f"state vs observer q_m1 RMS difference: {metrics['state_vs_observer_q1_rms']:.3g} rad")
     print(f"wrote {out}/metrics.json, logs (npz, csv) and {len(figures)} figures")
+    if args.replay:
+        from .replay import write_replay
+
+        try:  # the run's results are written: a replay that cannot be made only warns
+            info = write_replay(out)
+            print(_replay_line(info))
+        except IiobsError as exc:
+            warnings.warn(f"no replay: {exc}", stacklevel=1)
     stopped = [f"{fb} at {res.interrupted}" for fb, res in runs.items() if res.interrupted]
     if stopped:
         print(f"iiobs: interrupted ({stopped[0]}): the files hold the series computed so far",
@@ -158,6 +169,43 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     print(table.read_text(), end="")
     print(f"wrote {args.out}/comparison.csv, {table.name} and figures")
     return 0 if all(r["stable"] for r in rows if r["estimator"] in ("state", "observer")) else 1
+
+
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from .replay import write_replay
+
+    _require_positive("--fps", args.fps, "frames per second")
+    _require_positive("--budget-mb", args.budget_mb, "MB")
+    run_dir = Path(args.run)
+    out = Path(args.out) if args.out else run_dir / "replay.html"
+    _output_dir(str(out.parent))
+    info = write_replay(run_dir, out, feedback=args.feedback, fps=args.fps,
+                        budget_mb=args.budget_mb, shapes=args.shapes,
+                        package_dirs=args.package_dir, start=args.start)
+    print(_replay_line(info))
+    return 0
+
+
+def _replay_line(info) -> str:
+    return (f"wrote {info.path} ({info.megabytes:.3g} MB, {info.frames} frames at "
+            f"{info.fps:.3g} per second, {info.geometry}, {info.feedback} run) in "
+            f"{info.seconds:.1f} s")
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from .sweep import load_sweep, run_sweep, write_summary
+
+    if args.workers is not None and args.workers < 1:
+        raise IiobsError(f"--workers must be >= 1, got {args.workers}")
+    out = _output_dir(args.out)
+    sweep = load_sweep(args.sweep)
+    results = run_sweep(sweep, out, workers=args.workers, dask=args.dask)
+    paths = write_summary(sweep, results, out)
+    failed = sum(d["status"] != "ok" for d in results)
+    print((out / "summary.md").read_text(), end="")
+    print(f"wrote {len(results)} point results to {out}/runs/ ({failed} failed), "
+          f"{', '.join(p.name for p in paths)}")
+    return 0
 
 
 def _realism_line(r: dict) -> str:
@@ -498,8 +546,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, help="simulated seconds (default: the scenario's)")
     _realism_options(p, several=False)
     p.add_argument("--tuned", help="estimator knobs from a tuned.json of 'iiobs tune'")
+    p.add_argument("--replay", action="store_true",
+                   help="also write replay.html, the run in 3D (see 'iiobs replay')")
     p.add_argument("--out", default="out", help="output folder (default: out/)")
     p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser("replay", help="a run folder of 'iiobs run' as one offline 3D page")
+    p.add_argument("run", help="the run's output folder")
+    p.add_argument("--feedback", help="which run of the folder (default: observer, else any)")
+    p.add_argument("--fps", type=float, default=30.0, help="frames per second at most "
+                                                          "(default 30; the log's rate if lower)")
+    p.add_argument("--budget-mb", type=float, default=20.0,
+                   help="largest page (MB); the frame rate is lowered to fit (default 20)")
+    p.add_argument("--shapes", action="store_true",
+                   help="shapes from the kinematic tree instead of the URDF's meshes")
+    p.add_argument("--package-dir", action="append", default=[], metavar="DIR",
+                   help="a folder where package:// meshes are looked for (repeatable)")
+    p.add_argument("--from", dest="start", type=float, default=0.0, metavar="T",
+                   help="replay from T seconds on (the page opens there)")
+    p.add_argument("--out", help="the page to write (default: RUN/replay.html)")
+    p.set_defaults(func=_cmd_replay)
 
     p = sub.add_parser("tune", help="tune every estimator's knobs on a training run or a log")
     p.add_argument("source", nargs="?", help="robot for master and slave (default: the paper's)")
@@ -535,6 +601,16 @@ def build_parser() -> argparse.ArgumentParser:
                                    "tune each arm on a training run with the next seed)")
     p.add_argument("--out", default="out/compare", help="output folder")
     p.set_defaults(func=_cmd_compare)
+
+    p = sub.add_parser("sweep", help="a grid of runs from a TOML file: process pool or Dask, "
+                                     "resumable, summarised over seeds")
+    p.add_argument("sweep", help="the sweep TOML (axes, metrics; see docs/sweep.md)")
+    p.add_argument("--out", required=True, help="output folder (runs/, summary.csv, summary.md)")
+    p.add_argument("--workers", type=int, help="processes (default: all cores)")
+    p.add_argument("--dask", metavar="ADDRESS",
+                   help="run on a Dask cluster: a scheduler address (tcp://host:8786), or "
+                        "'local' for a LocalCluster of --workers processes")
+    p.set_defaults(func=_cmd_sweep)
 
     p = sub.add_parser("estimate", help="run every estimator over a recorded log and score it")
     p.add_argument("log", help="CSV (header row) or NPZ (t, q, tau, optional dq) log")

@@ -1,6 +1,7 @@
 """Velocity estimators in the loop on real arms, ideal and realistic: tables, figures.
 
-Each arm (or master/slave pair) runs its default scenario (see :func:`iiobs.scenario.arm_scenario`)
+A preset of a sweep (:mod:`iiobs.sweep`): robot x realism x estimator, each point's result in
+``runs/``, with the tuning that precedes it and the tables and figures that follow. Each arm (or master/slave pair) runs its default scenario (see :func:`iiobs.scenario.arm_scenario`)
 once per estimator (state feedback, the augmented I&I observer and the baselines of
 :mod:`iiobs.estimators`, each tuned first), under each asked realism preset (``ideal`` by
 default; see :mod:`iiobs.realism`).
@@ -14,7 +15,9 @@ import sys
 from pathlib import Path
 
 from .errors import IiobsError
-from .scenario import FEEDBACKS, arm_scenario, resolve, simulate
+from .scenario import FEEDBACKS, arm_scenario, resolve, scenario_data
+from .sweep.grid import Point
+from .sweep.runner import simulate_point, write_result
 from .teleop import TeleopResult
 
 COLUMNS = ("robot", "nv", "realism", "estimator", "rate_hz", "lam1", "lam2", "c", "kx_min", "kx_max",
@@ -142,16 +145,26 @@ def compare(entries: list[tuple[str, str | None]], out: str | Path, duration: fl
             setups.append((preset, label, slave, resolve(scenario, slave_override=slave)))
     rows, per_preset, knobs = [], {}, {}
     for preset, label, slave, setup in setups:
+        sc = setup.scenario
         if doc is None and tune:
-            sc = setup.scenario
             found, source = tune_on_run(sc, estimators, seed=sc.realism.seed + 1,
                                         duration=duration, progress=progress, slave=slave)
             sc.knobs = {n: t.knobs for n, t in found.items()}
             knobs.setdefault(label, {})[preset] = tuned_document(found, source)
+        if slave is not None:
+            sc.values["robots"]["slave"] = slave
         runs = {}
+        # each run is a sweep point (robot x realism x estimator), its result kept in runs/
         for fb in estimators:
-            runs[fb] = simulate(setup, fb, duration=duration, progress=progress)
-            rows.append(_row(label, runs[fb], setup.scenario["control"]["rate_hz"]))
+            point = Point({"robot": label, "realism": preset, "estimator": fb},
+                          scenario_data(sc), sc.source, fb, duration)
+            if progress:
+                print(f"[{label}, {preset}] {fb}...", file=sys.stderr, flush=True)
+            result, runs[fb] = simulate_point(point.task())
+            write_result(out, result)
+            if runs[fb] is None:
+                raise IiobsError(f"{label} under {preset} with {fb}: {result['reason']}")
+            rows.append(_row(label, runs[fb], sc["control"]["rate_hz"]))
         per_preset.setdefault(preset, {})[label] = runs
     write_tables(rows, out)
     (out / "tuned.json").write_text(json.dumps(knobs if doc is None else doc, indent=2))

@@ -164,6 +164,26 @@ class Scenario:
                        knobs=copy.deepcopy(self.knobs))
 
 
+def scenario_data(scenario: Scenario) -> dict:
+    """The scenario as the table :func:`parse_scenario` reads (every default filled in): what
+    a sweep point records, and where its axis values are set."""
+    data = copy.deepcopy({k: v for k, v in scenario.values[""].items()})
+    for name, values in scenario.values.items():
+        if name and not name.startswith("delay."):
+            data[name] = copy.deepcopy(values)
+    data["delay"] = {side: copy.deepcopy(scenario.values[f"delay.{side}"])
+                     for side in ("master", "slave")}
+    data["realism"] = copy.deepcopy(scenario.realism_table)
+    data["knobs"] = copy.deepcopy(scenario.knobs)
+    return _drop_none(data)
+
+
+def _drop_none(table: dict) -> dict:
+    """TOML has no null: an unset optional key is an absent key."""
+    return {k: _drop_none(v) if isinstance(v, dict) else v for k, v in table.items()
+            if v is not None}
+
+
 def parse_scenario(data: dict, source: str) -> Scenario:
     """Validate a scenario table (as read from TOML): unknown keys and bad values are errors."""
     sections = {k: v for k, v in data.items() if isinstance(v, dict)}

@@ -1,0 +1,268 @@
+"""A sweep file: the axes of a grid of runs, expanded into points, each a checked scenario.
+
+```toml
+name = "realism"
+duration = 6.0                  # every point's run length (s; default: its scenario's)
+metrics = ["est_error_rms", "sync_error_rms"]
+knobs_from = "docs/compare/realism/tuned.json"   # optional: tuned estimator knobs
+[base]                          # optional: scenario keys (or scenario = "file.toml") under all
+control.log_every = 10
+[axes]
+robot = ["ur5", "panda"]        # each a shipped or default scenario (arm_scenario)
+estimator = ["state", "observer"]
+realism = ["ideal", "typical"]
+seed = [0, 1, 2]
+rate = [1000.0, 500.0]          # control.rate_hz
+"control.bandwidth" = [5.0, 10.0]   # any scenario key, as its dotted path
+```
+
+Every point is resolved (scenario parsed, robots named, knobs checked) when the file is read,
+so a bad axis or value is refused before anything runs, naming the axis and the value.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import itertools
+import json
+import re
+import sys
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..errors import IiobsError
+from ..estimators import KINDS
+from ..scenario import arm_scenario, load_scenario, paper_scenario, parse_scenario, scenario_data
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+#: Axes with a name of their own; any other axis is a dotted scenario key.
+NAMED_AXES = ("robot", "estimator", "realism", "seed", "rate")
+
+#: Metrics a point records (from :func:`iiobs.metrics.run_metrics`), and their defaults.
+METRICS = ("est_error_rms", "est_error_max_after_0p5s", "est_error_rms_free",
+           "est_error_rms_transition", "sync_error_rms", "sync_error_max", "torque_peak",
+           "contact_time", "max_joint_motion", "kx_max", "ks_max")
+DEFAULT_METRICS = ("est_error_rms", "sync_error_rms", "torque_peak")
+
+
+@dataclass(frozen=True)
+class Point:
+    """One run of a sweep: its axis values, its scenario (as a table) and estimator."""
+
+    values: dict[str, Any]
+    scenario: dict
+    source: str
+    estimator: str
+    duration: float | None
+
+    @property
+    def key(self) -> str:
+        """A file-name-safe name from the axis values, e.g. ``robot-ur5_seed-3``."""
+        parts = [f"{axis}-{_slug(value)}" for axis, value in self.values.items()]
+        return "_".join(parts) or "point"
+
+    @property
+    def digest(self) -> str:
+        """A hash of everything the run depends on: a changed point has another digest."""
+        text = json.dumps({"scenario": self.scenario, "estimator": self.estimator,
+                           "duration": self.duration}, sort_keys=True, default=str)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    def task(self) -> dict:
+        """What a worker needs (plain data, so it crosses processes and Dask)."""
+        return {"key": self.key, "values": self.values, "scenario": self.scenario,
+                "source": self.source, "estimator": self.estimator, "duration": self.duration,
+                "digest": self.digest}
+
+
+@dataclass
+class Sweep:
+    name: str
+    axes: dict[str, list]
+    points: list[Point]
+    metrics: tuple[str, ...]
+    source: str
+    group_by: tuple[str, ...] = field(default=())
+
+
+def _slug(value) -> str:
+    text = value if isinstance(value, str) else json.dumps(value)
+    text = Path(text).stem if isinstance(value, str) and ("/" in text or text.endswith(".urdf")) else text
+    return re.sub(r"[^A-Za-z0-9.+-]+", "-", text).strip("-") or "x"
+
+
+def _set_path(table: dict, path: str, value) -> None:
+    """Set a dotted key; a table given where the scenario has a word (observer.bounds.lam1
+    over bounds = "estimate") replaces it."""
+    keys = path.split(".")
+    for key in keys[:-1]:
+        if not isinstance(table.get(key), dict):
+            table[key] = {}
+        table = table[key]
+    table[keys[-1]] = value
+
+
+def _flatten(table: dict, prefix: str = "") -> dict[str, Any]:
+    """[base] as dotted keys (TOML's dotted keys arrive as nested tables)."""
+    out = {}
+    for key, value in table.items():
+        if isinstance(value, dict):
+            out.update(_flatten(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def load_sweep(path: str | Path) -> Sweep:
+    path = Path(path)
+    if not path.is_file():
+        raise IiobsError(f"{path}: no such sweep file")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise IiobsError(f"{path}: bad TOML ({exc})") from None
+    return parse_sweep(data, str(path), path.parent)
+
+
+def parse_sweep(data: dict, source: str, folder: Path = Path(".")) -> Sweep:
+    """Check a sweep table and expand it into points (the product of its axes)."""
+    allowed = {"name", "duration", "metrics", "knobs_from", "estimator", "base", "axes",
+               "group_by"}
+    unknown = set(data) - allowed
+    if unknown:
+        raise IiobsError(f"{source}: unknown key(s) {', '.join(sorted(unknown))} (allowed: "
+                         f"{', '.join(sorted(allowed))})")
+    axes = data.get("axes")
+    if not isinstance(axes, dict) or not axes:
+        raise IiobsError(f"{source}: [axes] must name at least one axis (e.g. seed = [0, 1])")
+    for axis, values in axes.items():
+        if not isinstance(values, list) or not values:
+            raise IiobsError(f"{source}: axis '{axis}' must be a non-empty list, got {values!r}")
+        if len(set(map(json.dumps, values))) != len(values):
+            raise IiobsError(f"{source}: axis '{axis}' repeats a value")
+    duration = data.get("duration")
+    if duration is not None and not (isinstance(duration, (int, float)) and duration > 0):
+        raise IiobsError(f"{source}: duration must be a number > 0 (s), got {duration!r}")
+    metrics = tuple(data.get("metrics", DEFAULT_METRICS))
+    bad = [m for m in metrics if m not in METRICS]
+    if bad:
+        raise IiobsError(f"{source}: unknown metric(s) {', '.join(bad)} (choose from "
+                         f"{', '.join(METRICS)})")
+    default_estimator = data.get("estimator", "observer")
+    if default_estimator not in KINDS:
+        raise IiobsError(f"{source}: estimator {default_estimator!r} is not one of "
+                         f"{', '.join(KINDS)}")
+    base = data.get("base", {})
+    if not isinstance(base, dict):
+        raise IiobsError(f"{source}: [base] must be a table of scenario keys")
+    base = dict(base)
+    base_file = base.pop("scenario", None)
+    knobs_doc = None
+    if data.get("knobs_from") is not None:
+        from ..tune import load_tuned  # noqa: PLC0415 (tune imports scenarios; only when asked)
+
+        knobs_path = Path(data["knobs_from"])
+        if not knobs_path.is_absolute() and not knobs_path.is_file():
+            knobs_path = folder / knobs_path
+        knobs_doc = _knobs_document(knobs_path, load_tuned)
+    group_by = tuple(data.get("group_by", [a for a in axes if a != "seed"]))
+    for axis in group_by:
+        if axis not in axes:
+            raise IiobsError(f"{source}: group_by names '{axis}', which is not an axis")
+    flat = _flatten(base)
+    _check_axes(axes, base_file, flat, default_estimator, duration, knobs_doc, source, folder)
+    points = [_point(dict(zip(axes, combo)), base_file, flat, default_estimator, duration,
+                     knobs_doc, source, folder) for combo in itertools.product(*axes.values())]
+    return Sweep(str(data.get("name", Path(source).stem)), {k: list(v) for k, v in axes.items()},
+                 points, metrics, source, group_by)
+
+
+def _check_axes(axes, base_file, base, estimator, duration, knobs_doc, source, folder) -> None:
+    """Each axis value on its own over the first value of the others, and each robot loaded,
+    so that a bad value is named with its axis before the grid is expanded."""
+    from ..robot import load_robot
+
+    first = {axis: values[0] for axis, values in axes.items()}
+    for axis, values in axes.items():
+        for value in values:
+            try:
+                point = _point({**first, axis: value}, base_file, base, estimator, duration,
+                               knobs_doc, source, folder)
+                if axis == "robot" or (axis == "seed" and "robot" not in axes and value ==
+                                       values[0]):
+                    rob = point.scenario["robots"]
+                    with warnings.catch_warnings():
+                        warnings.simplefilter("ignore")
+                        load_robot(rob["master"], locked_joints=rob.get("locked_joints", []),
+                                   chain=rob.get("chain"), frame=rob.get("frame"))
+            except IiobsError as exc:
+                raise IiobsError(f"{source}: axis {axis} = {value!r}: {exc}") from None
+
+
+def _knobs_document(path: Path, load_tuned) -> dict:
+    """An ``iiobs tune`` file (knobs for every point), or ``iiobs compare``'s tuned.json
+    (robot -> realism preset -> such a file)."""
+    from ..schema import read_json_object
+
+    doc = read_json_object(path, "knobs file")
+    if "knobs" in doc and "source" in doc:
+        return {"*": {"*": load_tuned(path)}}
+    return {"path": str(path), **doc}
+
+
+def _point(values: dict, base_file, base: dict, estimator: str, duration, knobs_doc,
+           source: str, folder: Path) -> Point:
+    robot = values.get("robot")
+    if base_file is not None:
+        scenario = load_scenario(Path(base_file) if Path(base_file).is_absolute()
+                                 else folder / base_file)
+        if robot is not None:
+            scenario.values["robots"]["master"] = robot
+    elif robot is not None:
+        scenario = arm_scenario(robot)
+    else:
+        scenario = paper_scenario()
+    table = scenario_data(scenario)
+    for path, value in base.items():
+        _set_path(table, path, value)
+    for axis, value in values.items():
+        if axis == "estimator":
+            if value not in KINDS:
+                raise IiobsError(f"not one of {', '.join(KINDS)}")
+            estimator = value
+        elif axis == "realism":
+            table["realism"]["preset"] = value
+        elif axis == "seed":
+            table["realism"]["seed"] = value
+        elif axis == "rate":
+            table["control"]["rate_hz"] = value
+        elif axis != "robot":
+            _set_path(table, axis, value)
+    if knobs_doc is not None:
+        table["knobs"] = _knobs_for(knobs_doc, values, table, source)
+    checked = parse_scenario(copy.deepcopy(table), scenario.source)
+    return Point(values, scenario_data(checked), scenario.source, estimator, duration)
+
+
+def _knobs_for(doc: dict, values: dict, table: dict, source: str) -> dict:
+    from ..tune import tuned_knobs
+
+    robot = Path(str(values.get("robot", table["robots"]["master"]))).stem
+    preset = table["realism"].get("preset", "ideal")
+    per_robot = doc.get(robot, doc.get("*"))
+    if not isinstance(per_robot, dict):
+        raise IiobsError(f"{source}: knobs_from {doc.get('path', '')} has no knobs for robot "
+                         f"'{robot}'")
+    tuned = per_robot.get(preset, per_robot.get("*"))
+    if not isinstance(tuned, dict) or "knobs" not in tuned:
+        raise IiobsError(f"{source}: knobs_from {doc.get('path', '')} has no knobs for "
+                         f"{robot} under realism '{preset}'")
+    scenario = parse_scenario(copy.deepcopy(table), source)
+    return tuned_knobs(tuned, f"{source}: knobs_from", scenario)

@@ -1,0 +1,192 @@
+"""Running a sweep's points: each an independent task, on a process pool or a Dask cluster.
+
+Each finished point is written atomically to ``DIR/runs/<key>.json`` (with its full scenario
+and a digest of it) by the process that submitted it, as soon as it ends; a rerun skips points
+whose file holds the same digest, so an interrupted or extended sweep does only what is
+missing. A point that fails (a diverged run, a scenario its robot refuses) is recorded with its
+one-line reason and the others go on. A point's result depends only on its scenario (every
+random draw is seeded from it), so every executor gives the same numbers, bit for bit.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+import warnings
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from multiprocessing import get_context
+from pathlib import Path
+
+from ..errors import IiobsError
+from .grid import METRICS, Point, Sweep
+
+
+def simulate_point(task: dict):
+    """Resolve and run one point in this process: (its result document, the run or None)."""
+    from ..scenario import parse_scenario, resolve, simulate
+
+    start = time.perf_counter()
+    doc = {"key": task["key"], "values": task["values"], "digest": task["digest"],
+           "estimator": task["estimator"], "scenario": task["scenario"]}
+    run = None
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            scenario = parse_scenario(json.loads(json.dumps(task["scenario"])), task["source"])
+            setup = resolve(scenario)
+            run = simulate(setup, task["estimator"], duration=task["duration"])
+            if run.interrupted:
+                # the run keeps its partial series for `iiobs run`; a sweep point is whole
+                # or not recorded
+                raise KeyboardInterrupt
+            m = run.metrics
+            doc["metrics"] = {k: m.get(k) for k in METRICS}
+            doc["status"] = "ok" if run.diverged is None else "failed"
+            doc["reason"] = None if run.diverged is None else f"diverged at {run.diverged}"
+            doc["timing"] = {"wall_s": m["wall_s"], "realtime_factor": m["realtime_factor"]}
+        except IiobsError as exc:
+            doc.update(status="failed", reason=str(exc), metrics={}, timing={})
+    doc["warnings"] = sorted({str(w.message) for w in caught})
+    doc["timing"]["seconds"] = time.perf_counter() - start
+    return doc, run
+
+
+def run_point(task: dict) -> dict:
+    """A worker's task: :func:`simulate_point`'s document (the run stays in the worker)."""
+    return simulate_point(task)[0]
+
+
+def result_path(out: Path, point: Point) -> Path:
+    return out / "runs" / f"{point.key}.json"
+
+
+def load_result(out: Path, point: Point) -> dict | None:
+    """The point's stored result, if it is there and of this very scenario."""
+    path = result_path(out, point)
+    try:
+        doc = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    return doc if doc.get("digest") == point.digest else None
+
+
+def write_result(out: Path, doc: dict) -> None:
+    path = out / "runs" / f"{doc['key']}.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(f".{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(doc, indent=1, default=_plain))
+    os.replace(tmp, path)
+
+
+def _plain(obj):
+    import numpy as np
+
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+
+
+@dataclass
+class Progress:
+    """done/total, failures, points per minute and the time left, on stderr."""
+
+    total: int
+    done: int = 0
+    failed: int = 0
+    ran: int = 0
+    start: float = 0.0
+    enabled: bool = True
+
+    def __post_init__(self) -> None:
+        self.start = time.perf_counter()
+
+    def update(self, doc: dict) -> None:
+        self.done += 1
+        self.ran += 1
+        self.failed += doc["status"] != "ok"
+        if not self.enabled:
+            return
+        minutes = (time.perf_counter() - self.start) / 60
+        rate = self.ran / minutes if minutes > 0 else float("inf")
+        left = (self.total - self.done) / rate if rate > 0 else float("inf")
+        line = (f"sweep: {self.done}/{self.total} done ({self.failed} failed), "
+                f"{rate:.3g} points/min, about {left:.2g} min left  [{doc['key']}: "
+                f"{doc['status']}]")
+        end = "" if sys.stderr.isatty() and self.done < self.total else "\n"
+        print(("\r" if sys.stderr.isatty() else "") + line, end=end, file=sys.stderr, flush=True)
+
+
+def run_sweep(sweep: Sweep, out: str | Path, workers: int | None = None,
+              dask: str | None = None, progress: bool = True) -> list[dict]:
+    """Run the points of ``sweep`` not yet done in ``out`` (``workers`` processes, default all
+    cores; ``dask``: a scheduler address, or "local" for a LocalCluster of ``workers``
+    processes). Returns every point's result, in the sweep's order."""
+    out = Path(out)
+    done = {p.key: load_result(out, p) for p in sweep.points}
+    todo = [p for p in sweep.points if done[p.key] is None]
+    track = Progress(len(sweep.points), done=len(sweep.points) - len(todo), enabled=progress)
+    if progress:
+        print(f"sweep {sweep.name}: {len(sweep.points)} points, {track.done} already done, "
+              f"{len(todo)} to run", file=sys.stderr, flush=True)
+    workers = workers or os.cpu_count() or 1
+
+    def finished(doc: dict) -> None:
+        write_result(out, doc)
+        done[doc["key"]] = doc
+        track.update(doc)
+
+    if todo:
+        if dask is not None:
+            _run_dask(todo, dask, workers, finished)
+        elif workers == 1:
+            for point in todo:
+                finished(run_point(point.task()))
+        else:
+            _run_pool(todo, workers, finished)
+    return [done[p.key] for p in sweep.points]
+
+
+def _run_pool(todo: list[Point], workers: int, finished) -> None:
+    # spawn, not fork: a forked child inherits the parent's BLAS and numba threads' state
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"))
+    try:
+        pending = {pool.submit(run_point, p.task()) for p in todo}
+        while pending:
+            ready, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for future in ready:
+                finished(future.result())
+    finally:
+        # on Ctrl-C, drop what has not started; finished points are already on disk
+        pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _run_dask(todo: list[Point], address: str, workers: int, finished) -> None:
+    try:
+        from distributed import Client, LocalCluster, as_completed
+    except ImportError:
+        raise IiobsError("--dask needs the 'distributed' package (pip install "
+                         "'iiobs[dask]')") from None
+    cluster = None
+    try:
+        if address == "local":
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=None)
+            client = Client(cluster)
+        else:
+            client = Client(address, timeout="10s")
+    except OSError as exc:
+        raise IiobsError(f"--dask {address}: cannot reach the scheduler ({exc})") from None
+    try:
+        futures = [client.submit(run_point, p.task(), key=f"iiobs-{p.key}-{p.digest}",
+                                 pure=False) for p in todo]
+        for future in as_completed(futures):
+            finished(future.result())
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()

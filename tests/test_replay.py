@@ -1,0 +1,106 @@
+"""The 3D replay: a 2 s run's page rendered by headless Chromium shows two robots; every bad
+input is one line and exit 2; a replay that cannot be made never fails its run."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from iiobs.cli import main
+from iiobs.replay import _frame_indices, screenshot
+
+CORPUS = Path(__file__).parent / "urdf"
+needs_chromium = pytest.mark.skipif(shutil.which("chromium") is None,
+                                    reason="no chromium on PATH (apt-get install chromium; "
+                                           ".ci/run installs it)")
+
+
+def robot_pixels(png: Path) -> tuple[int, int, float]:
+    """Pixels that stand out of the background (whose colour changes by row), in the left and
+    right halves of the scene (the caption and the controls bar left out), and the image's
+    overall spread."""
+    from matplotlib.image import imread
+
+    img = imread(png)[..., :3]
+    scene = img[30:-70]
+    background = np.median(scene, axis=1, keepdims=True)
+    odd = np.abs(scene - background).max(axis=2) > 0.12
+    half = scene.shape[1] // 2
+    return int(odd[:, :half].sum()), int(odd[:, half:].sum()), float(img.std())
+
+
+@pytest.fixture(scope="module")
+def paper_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("paper")
+    assert main(["run", "--duration", "2", "--feedback", "observer", "--replay",
+                 "--out", str(out)]) == 0
+    return out
+
+
+@needs_chromium
+def test_the_replay_shows_master_and_slave(paper_run, tmp_path):
+    page = paper_run / "replay.html"
+    assert page.is_file() and page.stat().st_size < 20e6
+    text = page.read_text()
+    assert "master" in text and "slave" in text and "Simple shapes" in text
+    left, right, spread = robot_pixels(screenshot(page, tmp_path / "shot.png"))
+    assert spread > 0.05  # not a blank page
+    assert left > 300 and right > 300, (left, right)
+
+
+def test_frames_subsample_but_keep_the_end():
+    t = np.arange(0, 40.0 + 1e-9, 1e-3)
+    rows = _frame_indices(t, 7.0)
+    assert rows[0] == 0 and rows[-1] == t.size - 1
+    assert abs(len(rows) - 40 * 7) <= 2 and np.all(np.diff(rows) > 0)
+
+
+def test_a_small_budget_lowers_the_frame_rate(paper_run, tmp_path, capsys):
+    def replay(*extra) -> tuple[float, float]:
+        assert main(["replay", str(paper_run), "--out", str(tmp_path / "r.html"), *extra]) == 0
+        line = capsys.readouterr().out
+        return float(line.split(" (")[1].split(" MB")[0]), float(line.split(" frames at ")[1]
+                                                                    .split()[0])
+
+    full, fps = replay()
+    least, _ = replay("--fps", "1")
+    assert fps == 30 and least < full
+    budget = (full + least) / 2
+    size, fps = replay("--budget-mb", f"{budget:.4f}")
+    assert 1 < fps < 30 and size <= budget
+    assert main(["replay", str(paper_run), "--budget-mb", f"{least / 2:.4f}"]) == 2
+    assert "MB budget" in capsys.readouterr().err
+
+
+def test_missing_meshes_fail_the_replay_but_never_the_run(tmp_path, capsys):
+    out = tmp_path / "run"
+    urdf = str(CORPUS / "missing_meshes.urdf")
+    assert main(["run", urdf, "--duration", "0.5", "--feedback", "observer", "--replay",
+                 "--out", str(out)]) == 0
+    captured = capsys.readouterr()
+    assert (out / "observer.npz").is_file() and (out / "metrics.json").is_file()
+    assert "iiobs: warning: no replay:" in captured.err and not (out / "replay.html").exists()
+    assert main(["replay", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "a visual mesh cannot be found" in err[0] and "--shapes" in err[0]
+    assert main(["replay", str(out), "--shapes"]) == 0
+    assert (out / "replay.html").is_file()
+
+
+@pytest.mark.parametrize("setup, args, text", [
+    (lambda d: None, lambda d: [str(d / "nowhere")], "no such run folder"),
+    (lambda d: (d / "empty").mkdir(), lambda d: [str(d / "empty")], "no scenario.json"),
+    (lambda d: (d / "file").write_text("x"), lambda d: ["RUN", "--out", str(d / "file" / "r.html")],
+     "exists and is not a folder"),
+    (lambda d: None, lambda d: ["RUN", "--feedback", "levant"], "no levant.npz"),
+    (lambda d: None, lambda d: ["RUN", "--from", "9"], "outside the run"),
+])
+def test_bad_replays_are_one_line(setup, args, text, paper_run, tmp_path, capsys):
+    setup(tmp_path)
+    argv = [str(paper_run) if a == "RUN" else a for a in args(tmp_path)]
+    assert main(["replay", *argv]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and text in err[0], err
