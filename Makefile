@@ -14,7 +14,7 @@ $(VENV)/.installed: pyproject.toml
 setup: $(VENV)/.installed
 
 demo: setup
-	$(VENV)/bin/iiobs run --out $(OUT)
+	$(VENV)/bin/iiobs run --out $(OUT) --replay
 
 test: setup
 	$(PY) -m pytest

@@ -494,5 +494,9 @@ def main(argv=None) -> int:
     parser.add_argument("--out", default=str(BUNDLED_ROBOTS_DIR.parent / "benchmarks"))
     parser.add_argument("--quick", action="store_true", help="fewer repetitions (a smoke run)")
     args = parser.parse_args(argv)
-    print(run(Path(args.out), quick=args.quick))
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        print(f"iiobs bench: error: --out {out}: exists and is not a folder", file=sys.stderr)
+        return 2
+    print(run(out, quick=args.quick))
     return 0

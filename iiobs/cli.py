@@ -104,7 +104,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         from .tune import load_tuned, tuned_knobs
 
         scenario.knobs = tuned_knobs(load_tuned(args.tuned), args.tuned, scenario)
-    setup = resolve(scenario, slave_override=args.slave)
+    setup = resolve(scenario, slave_override=args.slave, progress=True)
     feedbacks = ["state", "observer"] if args.feedback == "both" else [args.feedback]
     runs = {}
     for fb in feedbacks:

@@ -60,15 +60,17 @@ def _erd_loaders() -> dict:
 def _erd_source(name: str, loader) -> _Source:
     from example_robot_data.utils import getModelPath
 
-    if getattr(loader, "free_flyer", False):
-        raise IiobsError(
-            f"example-robot-data robot '{name}' has a floating base (its loader adds a "
-            "free-flyer root joint); iiobs handles fixed-base arms only"
-        )
     if not loader.urdf_filename:
         raise IiobsError(f"example-robot-data robot '{name}' has no URDF (only SDF)")
     rel = os.path.join(loader.path, loader.urdf_subpath, loader.urdf_filename)
     root = Path(getModelPath(rel))
+    if getattr(loader, "free_flyer", False):
+        raise IiobsError(
+            f"example-robot-data robot '{name}' has a floating base (its loader adds a "
+            f"free-flyer root joint); iiobs needs a fixed base: give its URDF file "
+            f"({(root / rel).resolve()}) to have its root link bolted to the world, with --chain ROOT:TIP "
+            "to keep one arm"
+        )
     srdf = None
     if loader.srdf_filename:
         srdf = root / loader.path / loader.srdf_subpath / loader.srdf_filename

@@ -251,8 +251,8 @@ def random_urdf(draw) -> str:
     return '<robot name="random">' + "".join(parts) + "</robot>"
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow,
-                                                                  HealthCheck.function_scoped_fixture])
+@settings(max_examples=60, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(text=random_urdf())
 def test_random_robots_raise_nothing_but_iiobs_errors(text, tmp_path):
     path = tmp_path / "random.urdf"

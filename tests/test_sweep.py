@@ -150,3 +150,13 @@ def test_bad_top_level_keys_and_metrics(tmp_path, capsys):
                           ("duration = 1\n", "[axes] must name at least one axis")]:
         assert main(["sweep", str(write(tmp_path, text)), "--out", str(tmp_path / "o")]) == 2
         assert message in capsys.readouterr().err
+
+
+def test_points_that_would_share_a_result_file_are_refused(tmp_path, capsys):
+    from iiobs.robot import BUNDLED_ROBOTS_DIR
+
+    copy = tmp_path / "planar_2dof.urdf"
+    copy.write_text((BUNDLED_ROBOTS_DIR / "planar_2dof.urdf").read_text())
+    text = f'[axes]\nrobot = ["{BUNDLED_ROBOTS_DIR / "planar_2dof.urdf"}", "{copy}"]\n'
+    assert main(["sweep", str(write(tmp_path, text)), "--out", str(tmp_path / "o")]) == 2
+    assert "would share the result file robot-planar-2dof.json" in capsys.readouterr().err

@@ -84,6 +84,8 @@ class Point:
 
 @dataclass
 class Sweep:
+    """A parsed sweep file: its axes (in order), every point, what to aggregate and how."""
+
     name: str
     axes: dict[str, list]
     points: list[Point]
@@ -93,8 +95,10 @@ class Sweep:
 
 
 def _slug(value) -> str:
+    """A value as part of a file name: a URDF path by its stem, other text made safe."""
     text = value if isinstance(value, str) else json.dumps(value)
-    text = Path(text).stem if isinstance(value, str) and ("/" in text or text.endswith(".urdf")) else text
+    if isinstance(value, str) and ("/" in text or text.endswith(".urdf")):
+        text = Path(text).stem
     return re.sub(r"[^A-Za-z0-9.+-]+", "-", text).strip("-") or "x"
 
 
@@ -180,6 +184,13 @@ def parse_sweep(data: dict, source: str, folder: Path = Path(".")) -> Sweep:
     _check_axes(axes, base_file, flat, default_estimator, duration, knobs_doc, source, folder)
     points = [_point(dict(zip(axes, combo)), base_file, flat, default_estimator, duration,
                      knobs_doc, source, folder) for combo in itertools.product(*axes.values())]
+    seen: dict[str, dict] = {}
+    for point in points:
+        if point.key in seen:
+            raise IiobsError(f"{source}: points {seen[point.key]} and {point.values} would share "
+                             f"the result file {point.key}.json (values that differ only in "
+                             "their folder or punctuation): rename one")
+        seen[point.key] = point.values
     return Sweep(str(data.get("name", Path(source).stem)), {k: list(v) for k, v in axes.items()},
                  points, metrics, source, group_by)
 
