@@ -190,17 +190,27 @@ def sweep_throughput(points: int = 8, seconds: float = 2.0) -> list[dict]:
     sweep = parse_sweep({"duration": seconds, "base": {"control": {"log_every": 10}},
                          "axes": {"realism": ["typical"], "seed": list(range(points))}},
                         "bench sweep")
+    from distributed import LocalCluster
+
     rows = []
-    for label, workers, dask in (("local, 1 process", 1, None), ("local, 2 processes", 2, None),
-                                 ("Dask LocalCluster, 2 processes", 2, "local")):
+
+    def timed(label: str, workers: int, dask: str | None) -> None:
         with tempfile.TemporaryDirectory() as tmp:
             start = time.perf_counter()
             run_sweep(sweep, tmp, workers=workers, dask=dask, progress=False)
             wall = time.perf_counter() - start
         rows.append({"executor": label, "points": points, "seconds": wall,
                      "per_minute": 60 * points / wall})
-    pool = rows[1]["seconds"]
-    rows[2]["overhead"] = rows[2]["seconds"] / pool - 1
+
+    timed("local, 1 process", 1, None)
+    timed("local, 2 processes", 2, None)
+    timed("Dask LocalCluster, 2 processes (started by the sweep)", 2, "local")
+    # a cluster that is already up, as a user's cluster is: its address, no start-up timed
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:
+        timed("Dask cluster already running, 2 workers", 2, cluster.scheduler_address)
+    for row in rows[2:]:
+        row["overhead"] = row["seconds"] / rows[1]["seconds"] - 1
     return rows
 
 
