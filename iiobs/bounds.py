@@ -6,6 +6,7 @@ Found by dense quasi-random sampling plus bounded local refinement (scipy), then
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -138,7 +139,8 @@ class _Evaluator:
         self.data0 = self.model0.createData()
         self.symmetric = True
 
-    def _tick(self, value: float, z: np.ndarray) -> None:
+    def tick(self, value: float, z: np.ndarray) -> None:
+        """Count an evaluation, keep the best, and stop at the deadline."""
         self.count += 1
         if self.best is None or value < self.best[0]:
             self.best = (value, z.copy())
@@ -329,6 +331,8 @@ def estimate_bounds(
     if budget is not None and not (isinstance(budget, (int, float)) and budget > 0):
         raise IiobsError(f"the bounds' time budget must be a positive number of seconds, "
                          f"got {budget!r}")
+    # a singular M at the reference is said, with its way forward, before any search
+    robot.require_dynamics()
     start = time.perf_counter()
     deadline = math.inf if budget is None else start + budget
     sampling_deadline = math.inf if budget is None else start + 0.6 * budget
@@ -409,16 +413,16 @@ def estimate_bounds(
 
         def fun(z):
             value, grad = objective(full(z))
-            ev._tick(value, z)
+            ev.tick(value, z)
             return (value, grad[free]) if grad is not None else value
 
-        for i in np.argsort(values)[:refine]:
+        for run, i in enumerate(np.argsort(values)[:refine]):
             if time.perf_counter() > deadline:
                 complete = False
                 break
             ev.x_warm = cx[i : i + 1] if what == "c" else None
             ev.best = None
-            show(f"refining {what} from sample {refinements % refine + 1}/{refine}")
+            show(f"refining {what} from sample {run + 1}/{refine}")
             try:
                 res = minimize(fun, Z[i], method="L-BFGS-B", bounds=bounds_free,
                                jac=what != "c" or ev.symmetric, options={"maxiter": 60})
@@ -474,6 +478,12 @@ def cache_dir() -> Path:
     return Path(base) / "iiobs" / "bounds"
 
 
+@functools.lru_cache(maxsize=None)
+def _code_digest() -> bytes:
+    """This module's code, read once: a change to the search invalidates the cache."""
+    return hashlib.sha256(Path(__file__).read_bytes()).digest()
+
+
 def _cache_key(robot: Robot, settings: dict) -> str:
     """A hash of everything the bounds depend on: the model as Pinocchio holds it (bodies,
     joints, limits, armature: so locking, chains and file edits all count), the search
@@ -483,7 +493,7 @@ def _cache_key(robot: Robot, settings: dict) -> str:
     for arr in (robot.model.armature, robot.lower_limits, robot.upper_limits):
         h.update(np.ascontiguousarray(arr, float).tobytes())
     h.update(json.dumps(settings, sort_keys=True).encode())
-    h.update(Path(__file__).read_bytes())
+    h.update(_code_digest())
     return h.hexdigest()[:32]
 
 

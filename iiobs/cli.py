@@ -15,6 +15,7 @@ import numpy as np
 
 from .errors import IiobsError
 from .estimators import KINDS
+from .schema import json_default
 
 
 def _cmd_bounds(args: argparse.Namespace) -> int:
@@ -22,7 +23,6 @@ def _cmd_bounds(args: argparse.Namespace) -> int:
 
     _require_positive("--budget", args.budget, "seconds")
     robot = _load(args, args.source)
-    robot.require_dynamics()
     bounds = cached_bounds(robot, margin=args.margin, samples=args.samples, budget=args.budget,
                            progress=True, cache=not args.no_cache)
     s = bounds.search
@@ -104,7 +104,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         from .tune import load_tuned, tuned_knobs
 
         scenario.knobs = tuned_knobs(load_tuned(args.tuned), args.tuned, scenario)
-    setup = resolve(scenario, slave_override=args.slave, progress=True)
+    setup = resolve(scenario, progress=True)
     feedbacks = ["state", "observer"] if args.feedback == "both" else [args.feedback]
     runs = {}
     for fb in feedbacks:
@@ -120,9 +120,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if "state" in runs and "observer" in runs:
         metrics["state_vs_observer_q1_rms"] = compare_q1(runs["state"], runs["observer"])
     figures = run_figures(runs, out, f"{scenario.name}: {setup.master.name} / {setup.slave.name}")
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=_json_default))
-    if args.slave:
-        setup.scenario.values["robots"]["slave"] = args.slave
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=json_default))
     (out / "scenario.json").write_text(json.dumps(scenario_data(setup.scenario), indent=1))
     for fb, res in runs.items():
         m = res.metrics
@@ -235,7 +233,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     scenario = _scenario_of(args)
     seed = args.seed if args.seed is not None else scenario.realism.seed
     found, source = tune_on_run(scenario, names, seed=seed, duration=args.duration,
-                                progress=True, slave=args.slave)
+                                progress=True)
     doc = tuned_document(found, source)
     lines = [f"Tuned on {source['scenario']} ({source['master']} / {source['slave']}), realism "
              f"{source['realism']}, seed {seed}: each candidate setting a {source['duration']:g} s "
@@ -265,7 +263,6 @@ def _log_setup(args: argparse.Namespace):
     traj, n_stale = trajectory(log, args.stale)
     refs = references(traj, log.dq is not None)
     # the observer's own defaults (the paper's Section V constants) for everything but bounds
-    robot.require_dynamics()
     observer = {"bounds": cached_bounds(robot, margin=args.margin, progress=True)}
     return log, robot, traj, n_stale, refs, observer
 
@@ -414,7 +411,7 @@ def _knobs(knobs: dict) -> str:
 
 def _write_tuning(out: Path, doc: dict, lines: list[str]) -> int:
     out.mkdir(parents=True, exist_ok=True)
-    (out / "tuned.json").write_text(json.dumps(doc, indent=2, default=_json_default))
+    (out / "tuned.json").write_text(json.dumps(doc, indent=2, default=json_default))
     (out / "tuning.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     print(f"wrote {out}/tuned.json and tuning.md")
@@ -450,6 +447,8 @@ def _scenario_of(args: argparse.Namespace):
     if args.realism is not None or args.seed is not None:
         scenario = scenario.with_realism(args.realism, args.seed)
     robots = scenario.values["robots"]
+    if args.slave:
+        robots["slave"] = args.slave
     if args.lock:
         robots["locked_joints"] = list(args.lock)
     for key in ("chain", "armature", "frame"):
@@ -463,14 +462,6 @@ def _scenario_of(args: argparse.Namespace):
 
 def _round(x: float | None) -> float | None:
     return None if x is None else round(x, 4)
-
-
-def _json_default(obj):
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, np.generic):
-        return obj.item()
-    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
 
 
 def _realism_options(p: argparse.ArgumentParser, several: bool) -> None:

@@ -1,7 +1,8 @@
 """Velocity estimators in the loop on real arms, ideal and realistic: tables, figures.
 
 A preset of a sweep (:mod:`iiobs.sweep`): robot x realism x estimator, each point's result in
-``runs/``, with the tuning that precedes it and the tables and figures that follow. Each arm (or master/slave pair) runs its default scenario (see :func:`iiobs.scenario.arm_scenario`)
+``runs/``, with the tuning that precedes it and the tables and figures that follow. Each arm
+(or master/slave pair) runs its default scenario (see :func:`iiobs.scenario.arm_scenario`)
 once per estimator (state feedback, the augmented I&I observer and the baselines of
 :mod:`iiobs.estimators`, each tuned first), under each asked realism preset (``ideal`` by
 default; see :mod:`iiobs.realism`).
@@ -130,6 +131,8 @@ def compare(entries: list[tuple[str, str | None]], out: str | Path, duration: fl
     for preset in realism:
         for master, slave in entries:
             scenario = arm_scenario(master).with_realism(preset, seed)
+            if slave is not None:
+                scenario.values["robots"]["slave"] = slave
             if lock:
                 scenario.values["robots"]["locked_joints"] = list(lock)
             if rate_hz is not None:
@@ -142,17 +145,15 @@ def compare(entries: list[tuple[str, str | None]], out: str | Path, duration: fl
             if progress:
                 print(f"[{label}, {preset}] resolving (bounds from the model)...", file=sys.stderr,
                       flush=True)
-            setups.append((preset, label, slave, resolve(scenario, slave_override=slave)))
+            setups.append((preset, label, resolve(scenario)))
     rows, per_preset, knobs = [], {}, {}
-    for preset, label, slave, setup in setups:
+    for preset, label, setup in setups:
         sc = setup.scenario
         if doc is None and tune:
             found, source = tune_on_run(sc, estimators, seed=sc.realism.seed + 1,
-                                        duration=duration, progress=progress, slave=slave)
+                                        duration=duration, progress=progress)
             sc.knobs = {n: t.knobs for n, t in found.items()}
             knobs.setdefault(label, {})[preset] = tuned_document(found, source)
-        if slave is not None:
-            sc.values["robots"]["slave"] = slave
         runs = {}
         # each run is a sweep point (robot x realism x estimator), its result kept in runs/
         for fb in estimators:
@@ -160,7 +161,7 @@ def compare(entries: list[tuple[str, str | None]], out: str | Path, duration: fl
                           scenario_data(sc), sc.source, fb, duration)
             if progress:
                 print(f"[{label}, {preset}] {fb}...", file=sys.stderr, flush=True)
-            result, runs[fb] = simulate_point(point.task())
+            result, runs[fb] = simulate_point(point.task(), setup)
             write_result(out, result)
             if runs[fb] is None:
                 raise IiobsError(f"{label} under {preset} with {fb}: {result['reason']}")

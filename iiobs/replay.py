@@ -204,8 +204,7 @@ def write_replay(run_dir: str | Path, out: str | Path | None = None, feedback: s
         out.write_text(html)
     except OSError as exc:
         raise IiobsError(f"{out}: cannot write ({exc.strerror or exc})") from None
-    frames = int(np.floor((t[-1] - t[0]) * rate)) + 1 if t.size else 0
-    return ReplayInfo(out, time.perf_counter() - began, frames, rate, size,
+    return ReplayInfo(out, time.perf_counter() - began, len(_frame_indices(t, rate)), rate, size,
                       geoms["master"][1], name)
 
 

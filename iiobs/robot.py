@@ -11,8 +11,8 @@ import difflib
 import os
 import warnings
 from dataclasses import dataclass
-from pathlib import Path
 from importlib import resources
+from pathlib import Path
 from typing import Sequence
 
 import numpy as np
@@ -68,8 +68,8 @@ def _erd_source(name: str, loader) -> _Source:
         raise IiobsError(
             f"example-robot-data robot '{name}' has a floating base (its loader adds a "
             f"free-flyer root joint); iiobs needs a fixed base: give its URDF file "
-            f"({(root / rel).resolve()}) to have its root link bolted to the world, with --chain ROOT:TIP "
-            "to keep one arm"
+            f"({(root / rel).resolve()}) to have its root link bolted to the world, with "
+            "--chain ROOT:TIP to keep one arm"
         )
     srdf = None
     if loader.srdf_filename:

@@ -9,7 +9,6 @@ little beyond the start, gravity on and compensated, bounds estimated, gains sca
 from __future__ import annotations
 
 import copy
-import sys
 import warnings
 from dataclasses import dataclass, field, replace
 from importlib import resources
@@ -28,13 +27,8 @@ from .metrics import run_metrics
 from .realism import Realism, realism_from_table, realize, resolve_friction
 from .robot import Robot, load_robot
 from .schema import (BOOL, OPT_STR, POS, REQUIRED, STR, VEC3, is_num, nonneg_num_or_vec,
-                     num_or, num_vec_or, section, vec_or)
+                     num_or, num_vec_or, read_toml, section, vec_or)
 from .teleop import Teleoperator, TeleopResult, require_same_nv
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 SCENARIO_DIR = Path(str(resources.files("iiobs.scenarios")))
 FEEDBACKS = tuple(KINDS)
@@ -167,7 +161,7 @@ class Scenario:
 def scenario_data(scenario: Scenario) -> dict:
     """The scenario as the table :func:`parse_scenario` reads (every default filled in): what
     a sweep point records, and where its axis values are set."""
-    data = copy.deepcopy({k: v for k, v in scenario.values[""].items()})
+    data = copy.deepcopy(scenario.values[""])
     for name, values in scenario.values.items():
         if name and not name.startswith("delay."):
             data[name] = copy.deepcopy(values)
@@ -230,14 +224,7 @@ def parse_knobs(table: dict, source: str) -> dict[str, dict[str, float]]:
 
 
 def load_scenario(path: str | Path) -> Scenario:
-    path = Path(path)
-    if not path.is_file():
-        raise IiobsError(f"{path}: no such scenario file")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise IiobsError(f"{path}: bad TOML ({exc})") from None
-    return parse_scenario(data, str(path))
+    return parse_scenario(read_toml(path, "scenario file"), str(path))
 
 
 def paper_scenario() -> Scenario:
@@ -258,7 +245,7 @@ def arm_scenario(source: str) -> Scenario:
 
 
 def _arm_defaults() -> dict:
-    paper = tomllib.loads((SCENARIO_DIR / "paper.toml").read_text())
+    paper = read_toml(SCENARIO_DIR / "paper.toml", "scenario file")
     return {"duration": paper["duration"], "delay": paper["delay"],
             "control": {"p": "inertia", "k_master": "eq14", "k_slave": "eq14"},
             "observer": {"bounds": "estimate"}}
@@ -344,8 +331,7 @@ def model_friction(realism: Realism, robot: Robot, who: str):
     return resolve_friction(realism.friction if spec == "plant" else spec, robot, who)
 
 
-def resolve(scenario: Scenario, slave_override: str | None = None,
-            progress: bool = False) -> Setup:
+def resolve(scenario: Scenario, progress: bool = False) -> Setup:
     """Load the robots, compute what is 'auto', and check the delays and gains. Estimated
     bounds come from the bounds cache when the same model was seen before; ``progress`` shows
     their search on a terminal."""
@@ -362,7 +348,7 @@ def resolve(scenario: Scenario, slave_override: str | None = None,
 
     # Two loads even for one model: each plant needs its own Pinocchio data.
     master = load(rob["master"])
-    slave = load(slave_override or rob["slave"] or rob["master"])
+    slave = load(rob["slave"] or rob["master"])
     require_same_nv(master, slave)
     n = master.nv
     ini = sc["initial"]

@@ -1,4 +1,5 @@
-"""The hand-written TOML schema machinery shared by scenarios and their [realism] section.
+"""The hand-written TOML schema machinery shared by scenarios, their [realism] section and
+sweeps, and the file readers they share.
 
 A schema maps each key to ``(default, validator, what it must be)``; :func:`section` checks a
 table against it and fills the defaults, naming the file, table and key at fault.
@@ -9,10 +10,18 @@ from __future__ import annotations
 import copy
 import json
 import math
+import sys
 from pathlib import Path
 from typing import Any, Callable
 
+import numpy as np
+
 from .errors import IiobsError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
 
 REQUIRED = object()  # a schema default: the key must be given
 _num = (int, float)
@@ -65,6 +74,26 @@ def section(table: dict, schema: dict, where: str, source: str) -> dict:
             raise IiobsError(f"{source}: [{where}] {key} = {value!r} must be {what}")
         out[key] = copy.deepcopy(value)
     return out
+
+
+def read_toml(path: str | Path, what: str) -> dict:
+    """The table in TOML file ``path``, or an IiobsError naming the file and ``what`` it is."""
+    path = Path(path)
+    if not path.is_file():
+        raise IiobsError(f"{path}: no such {what}")
+    try:
+        return tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise IiobsError(f"{path}: bad TOML ({exc})") from None
+
+
+def json_default(obj):
+    """``json.dumps``'s default for numpy arrays and scalars."""
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
 
 
 def read_json_object(path: str | Path, what: str) -> dict:

@@ -31,7 +31,7 @@ def tunable(names) -> list[str]:
 
 
 def tune_on_run(scenario: Scenario, names, seed: int, duration: float | None = None,
-                progress: bool = False, slave: str | None = None) -> tuple[dict[str, Tuned], dict]:
+                progress: bool = False) -> tuple[dict[str, Tuned], dict]:
     """Tune each of ``names`` in the loop of a training run of ``scenario`` with realism seed
     ``seed``: every candidate setting is a closed-loop run with that estimator, scored by the
     RMS velocity error of the master's estimate after 0.5 s (a diverged run is infinitely
@@ -39,7 +39,7 @@ def tune_on_run(scenario: Scenario, names, seed: int, duration: float | None = N
     delayed P+d loop (measured: ur5 and panda under typical realism), so it is not used here.
     Returns ({name: Tuned}, the training run's description)."""
     sc = scenario.with_realism(seed=seed)
-    setup = resolve(sc, slave_override=slave)
+    setup = resolve(sc)
     duration = min(duration or sc[""]["duration"], TRAINING_SECONDS)
     rate = sc["control"]["rate_hz"]
     out = {}

@@ -34,11 +34,6 @@ class UrdfText:
     unlimited: list[str] = field(default_factory=list)
     #: joint -> the joint it mimics
     mimic: dict[str, str] = field(default_factory=dict)
-    #: links without mass (no <inertial>, or mass 0)
-    massless: list[str] = field(default_factory=list)
-    #: every link, and every link with an <inertial> element
-    links: list[str] = field(default_factory=list)
-    with_inertial: list[str] = field(default_factory=list)
 
 
 def _number(text: str | None, where: str) -> float | None:
@@ -63,23 +58,18 @@ def read_urdf(path: Path) -> UrdfText:
     except ET.ParseError as exc:
         raise IiobsError(f"{path}: malformed XML ({exc})") from None
     if root.tag != "robot":
-        hint = " (an SDF file: convert it to URDF, e.g. with sdformat_urdf)" if root.tag == "sdf" else ""
+        hint = (" (an SDF file: convert it to URDF, e.g. with sdformat_urdf)"
+                if root.tag == "sdf" else "")
         raise IiobsError(f"{path}: not a URDF (root element <{root.tag}>, expected <robot>){hint}")
     out = UrdfText(path, text)
     links = [link.get("name", "") for link in root.findall("link")]
-    out.links = links
     for link in root.findall("link"):
-        name = link.get("name", "")
-        inertial = link.find("inertial")
-        mass_el = None if inertial is None else inertial.find("mass")
+        mass_el = link.find("inertial/mass")
         mass = _number(None if mass_el is None else mass_el.get("value"),
-                       f"{path}: link '{name}' mass")
-        if inertial is not None:
-            out.with_inertial.append(name)
+                       f"{path}: link '{link.get('name', '')}' mass")
         if mass is not None and not mass >= 0:
-            raise IiobsError(f"{path}: link '{name}' has mass {mass:g} kg; masses must be >= 0")
-        if mass is None or mass == 0:
-            out.massless.append(name)
+            raise IiobsError(f"{path}: link '{link.get('name', '')}' has mass {mass:g} kg; "
+                             "masses must be >= 0")
     known = set(links)
     children: dict[str, str] = {}
     repaired = False

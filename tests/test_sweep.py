@@ -48,8 +48,8 @@ def test_pool_and_dask_give_identical_results(tmp_path):
     sweep = load_sweep(write(tmp_path, GRID.format(duration=0.5)))
     assert len(sweep.points) == 8
     inline = run_sweep(sweep, tmp_path / "inline", workers=1, progress=False)
-    pool = run_sweep(sweep, tmp_path / "pool", workers=2, progress=False)
-    dask = run_sweep(sweep, tmp_path / "dask", workers=2, dask="local", progress=False)
+    run_sweep(sweep, tmp_path / "pool", workers=2, progress=False)
+    run_sweep(sweep, tmp_path / "dask", workers=2, dask="local", progress=False)
     assert all(d["status"] == "ok" for d in inline)
     assert metrics_of(tmp_path / "inline") == metrics_of(tmp_path / "pool") \
         == metrics_of(tmp_path / "dask")

@@ -27,7 +27,6 @@ import hashlib
 import itertools
 import json
 import re
-import sys
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -36,11 +35,7 @@ from typing import Any
 from ..errors import IiobsError
 from ..estimators import KINDS
 from ..scenario import arm_scenario, load_scenario, paper_scenario, parse_scenario, scenario_data
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
+from ..schema import read_toml
 
 #: Axes with a name of their own; any other axis is a dotted scenario key.
 NAMED_AXES = ("robot", "estimator", "realism", "seed", "rate")
@@ -126,13 +121,7 @@ def _flatten(table: dict, prefix: str = "") -> dict[str, Any]:
 
 def load_sweep(path: str | Path) -> Sweep:
     path = Path(path)
-    if not path.is_file():
-        raise IiobsError(f"{path}: no such sweep file")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise IiobsError(f"{path}: bad TOML ({exc})") from None
-    return parse_sweep(data, str(path), path.parent)
+    return parse_sweep(read_toml(path, "sweep file"), str(path), path.parent)
 
 
 def parse_sweep(data: dict, source: str, folder: Path = Path(".")) -> Sweep:

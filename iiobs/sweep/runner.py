@@ -10,6 +10,7 @@ random draw is seeded from it), so every executor gives the same numbers, bit fo
 
 from __future__ import annotations
 
+import copy
 import json
 import os
 import sys
@@ -21,11 +22,14 @@ from multiprocessing import get_context
 from pathlib import Path
 
 from ..errors import IiobsError
+from ..schema import json_default
 from .grid import METRICS, Point, Sweep
 
 
-def simulate_point(task: dict):
-    """Resolve and run one point in this process: (its result document, the run or None)."""
+def simulate_point(task: dict, setup=None):
+    """Run one point in this process: (its result document, the run or None). ``setup``: the
+    point's scenario already resolved (by a caller that resolved it to check it first), else
+    it is parsed and resolved here."""
     from ..scenario import parse_scenario, resolve, simulate
 
     start = time.perf_counter()
@@ -35,8 +39,8 @@ def simulate_point(task: dict):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
-            scenario = parse_scenario(json.loads(json.dumps(task["scenario"])), task["source"])
-            setup = resolve(scenario)
+            if setup is None:
+                setup = resolve(parse_scenario(copy.deepcopy(task["scenario"]), task["source"]))
             run = simulate(setup, task["estimator"], duration=task["duration"])
             if run.interrupted:
                 # the run keeps its partial series for `iiobs run`; a sweep point is whole
@@ -77,18 +81,8 @@ def write_result(out: Path, doc: dict) -> None:
     path = out / "runs" / f"{doc['key']}.json"
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(f".{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(doc, indent=1, default=_plain))
+    tmp.write_text(json.dumps(doc, indent=1, default=json_default))
     os.replace(tmp, path)
-
-
-def _plain(obj):
-    import numpy as np
-
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
 
 
 @dataclass
