@@ -15,6 +15,7 @@ from .estimators import (AugmentedIIObserver, FiniteDifference, FrictionCompensa
                          KinematicKalman, LevantDifferentiator, ModelKalman, TrueVelocity,
                          VelocityEstimator)
 from .friction import FrictionModel
+from .lockstep import simulate_lockstep
 from .realism import Realism, realism_from_table
 from .robot import Robot, bundled_robot_names, load_robot
 from .teleop import Teleoperator, TeleopResult
@@ -53,6 +54,7 @@ __all__ = [
     "estimate_bounds",
     "load_robot",
     "realism_from_table",
+    "simulate_lockstep",
 ]
 
 __version__ = "0.1.0"

@@ -11,13 +11,13 @@ from __future__ import annotations
 import json
 import os
 import platform
-import shutil
 import subprocess
 import sys
 import tempfile
 import textwrap
 import time
 import timeit
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +27,7 @@ from .bounds import Bounds, cached_bounds
 from .chains import write_chain
 from .estimators import FiniteDifference
 from .estimators import AugmentedIIObserver
+from .realism.config import plant_only_table
 from .robot import BUNDLED_ROBOTS_DIR, load_robot
 from .scenario import arm_scenario, paper_scenario, resolve, simulate
 
@@ -214,18 +215,112 @@ def sweep_throughput(points: int = 8, seconds: float = 2.0) -> list[dict]:
     return rows
 
 
-def realtime_factors(seconds: float) -> list[dict]:
+#: Arm pairs of the control-step table: (label, scenario maker).
+PAIRS = (("paper (planar_2dof)", paper_scenario), ("ur5 (6 DOF)", lambda: arm_scenario("ur5")),
+         ("panda (7 DOF)", lambda: arm_scenario("panda")))
+#: (label, plant_dt, integrator) of the control-step table.
+PLANTS = (("RK4, plant at 0.5 ms (default)", "auto", "rk4"), ("RK4, plant at 1 ms", 1e-3, "rk4"),
+          ("semi-implicit Euler, plant at 1 ms", 1e-3, "semi_implicit_euler"))
+
+
+def calls_per_step(tele, plan) -> dict[str, dict[str, float]]:
+    """Pinocchio calls per control step, per side ("master", "slave"), as the loop makes them:
+    the plant's ABA at each integrator stage and the interaction frame's Jacobian at each but
+    the first (which reuses the control instant's), the observer's ABA, gravity compensation,
+    and what logging adds every ``log_every`` steps (CRBA for the energies, a frame placement
+    without an interaction frame, the torque residual's ABA and RNEA under realism)."""
+    stages = (4 if plan.integrator == "rk4" else 1) * plan.substeps
+    out = {}
+    for role, side, force in (("master", tele.master, tele.human), ("slave", tele.slave, tele.wall)):
+        log = 1.0 / plan.log_every
+        residual = log if tele.realism is not None else 0.0
+        out[role] = {
+            "aba": stages + (side.estimator.name == "observer") + residual,
+            "frame_jacobian": stages if force is not None else 0.0,
+            "gravity": 1.0 if tele.gravity_compensation else 0.0,
+            "crba": log, "frame_position": 0.0 if force is not None else log,
+            "rnea": residual,
+        }
+    return out
+
+
+def floor_us(tele, plan) -> float:
+    """The C++ time (us) of one control step's Pinocchio calls (:func:`calls_per_step`)."""
+    from . import native
+
+    total = 0.0
+    for role, counts in calls_per_step(tele, plan).items():
+        side = getattr(tele, role)
+        r = side.robot
+        q = r.configuration(r.q_reference)
+        v, tau = np.full(r.nv, 0.05), np.full(r.nv, 0.1)
+        per_call = native.floor(side.model, q, v, tau, side.frame_id)
+        total += sum(counts[name] * per_call[name] for name in counts)
+    return total
+
+
+def control_step_costs(seconds: float, python_seconds: float) -> list[dict]:
+    """Per arm pair and plant integrator: the control step (us) of a whole run of ``seconds``
+    with the scenario's logging (the compiled loop), its real-time factor, the C++ floor of its
+    calls and the ratio; and the Python loop's step on a ``python_seconds`` run."""
+    from .scenario import prepare_run
+
     rows = []
-    for label, make, locked in (("paper (planar_2dof)", paper_scenario, []),
-                                ("panda (7 DOF)", lambda: arm_scenario("panda"), PANDA_FINGERS)):
-        for plant_dt, integrator in ((1e-3, "rk4"), ("auto", "rk4"), (1e-3, "semi_implicit_euler")):
+    for label, make in PAIRS:
+        for plant, plant_dt, integrator in PLANTS:
             sc = make()
             sc.values["control"]["plant_dt"] = plant_dt
             sc.values["control"]["integrator"] = integrator
             setup = resolve(sc)
+            simulate(setup, "observer", duration=0.01)  # compiled code and handles loaded
             res = simulate(setup, "observer", duration=seconds)
-            rows.append({"scenario": label, "plant_dt": res.info["plant_dt"],
-                         "integrator": integrator, "realtime_factor": res.info["realtime_factor"]})
+            if res.diverged:
+                raise RuntimeError(f"{label}: benchmark run diverged at {res.diverged}")
+            run = prepare_run(setup, "observer", seconds)
+            step = res.info["wall_clock_s"] / run.plan.steps * 1e6
+            floor = floor_us(run.tele, run.plan)
+            row = {"pair": label, "plant": plant, "log_every": sc["control"]["log_every"],
+                   "engine": res.info["engine"], "step_us": step, "floor_us": floor,
+                   "ratio": step / floor, "realtime_factor": res.info["realtime_factor"],
+                   "seconds": seconds}
+            if plant_dt == "auto":
+                short = prepare_run(setup, "observer", python_seconds)
+                py = short.tele.run(short.plan, short.tele.start(short.plan, **short.initial),
+                                    engine="python")
+                row["python_step_us"] = py.info["wall_clock_s"] / short.plan.steps * 1e6
+            rows.append(row)
+    return rows
+
+
+def batched_costs(ks=(1, 16, 64, 256), seconds: float = 0.5, python_seconds: float = 0.5) -> list[dict]:
+    """Per-run control step (us) of K panda pairs in one lockstep batch (each its own draw
+    of typical realism's plant errors and friction, sensors and channels ideal), against the
+    compiled single run (K = 1) and the Python loop's single run of the same point."""
+    from .scenario import prepare_run, run_prepared
+
+    def setup_of(seed: int):
+        sc = arm_scenario("panda")
+        sc.values["control"]["log_every"] = 10
+        return resolve(replace(sc, realism_table=plant_only_table("typical", seed)))
+
+    setups = [setup_of(seed) for seed in range(max(ks))]
+    run_prepared([prepare_run(setups[0], "observer", 0.01)])  # compiled code loaded
+    one = prepare_run(setups[0], "observer", python_seconds)
+    py = one.tele.run(one.plan, one.tele.start(one.plan, **one.initial), engine="python")
+    python_us = py.info["wall_clock_s"] / one.plan.steps * 1e6
+    rows = []
+    for k in ks:
+        runs = [prepare_run(setups[i], "observer", seconds) for i in range(k)]
+        start = time.perf_counter()
+        results = run_prepared(runs)
+        wall = time.perf_counter() - start
+        if any(r.diverged for r in results):
+            raise RuntimeError("a batched benchmark run diverged")
+        per_run = wall / k / runs[0].plan.steps * 1e6
+        rows.append({"k": k, "per_run_us": per_run, "python_us": python_us})
+    for row in rows:
+        row["vs_single"] = row["per_run_us"] / rows[0]["per_run_us"]
+        row["vs_python"] = row["per_run_us"] / python_us
     return rows
 
 
@@ -264,74 +359,20 @@ def memory(seconds: float, log_every: int) -> dict:
     return row
 
 
-_CPP = textwrap.dedent("""
-    #include <pinocchio/multibody.hpp>
-    #include <pinocchio/serialization.hpp>
-    #include <pinocchio/algorithm/aba.hpp>
-    #include <pinocchio/algorithm/joint-configuration.hpp>
-    #include <algorithm>
-    #include <chrono>
-    #include <iostream>
-    #include <vector>
-    int main(int argc, char** argv) {
-      for (int a = 1; a < argc; ++a) {
-        pinocchio::Model model;
-        model.loadFromBinary(argv[a]);
-        pinocchio::Data data(model);
-        Eigen::VectorXd q = pinocchio::neutral(model);
-        Eigen::VectorXd v = Eigen::VectorXd::Constant(model.nv, 0.05);
-        Eigen::VectorXd tau = Eigen::VectorXd::Constant(model.nv, 0.1);
-        const int n = 20000;
-        std::vector<double> med;
-        for (int r = 0; r < 7; ++r) {
-          auto t0 = std::chrono::steady_clock::now();
-          for (int i = 0; i < n; ++i) { pinocchio::aba(model, data, q, v, tau); v[0] += 1e-12; }
-          auto t1 = std::chrono::steady_clock::now();
-          med.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count() / n);
-        }
-        std::sort(med.begin(), med.end());
-        std::cout << med[3] << std::endl;
-      }
-    }
-""")
+def cpp_aba_floor(robots: dict) -> tuple[dict[str, float], str]:
+    """One ABA in C++ per robot (its model as Python has it, locked joints included), timed by
+    iiobs.native's loop. Returns ({robot: us}, note); empty when the library is unavailable."""
+    from . import native
 
-
-def cpp_aba_floor(models: dict) -> tuple[dict[str, float], str]:
-    """One ABA in C++ per model (serialised from Python, so locked joints carry over), built
-    against the pin wheel's headers and library with Eigen from the system. Returns
-    ({robot: us}, note); empty when there is no compiler or no Eigen."""
-    # the pin wheel installs under <prefix>/lib/pythonX.Y/site-packages/pinocchio
-    prefix = Path(pin.__file__).resolve().parents[4]
-    eigen = Path("/usr/include/eigen3")
-    cxx = shutil.which("g++") or shutil.which("c++")
-    if not (cxx and eigen.is_dir() and (prefix / "include" / "pinocchio").is_dir()):
-        return {}, ("C++ floor not measured: needs g++, Eigen headers (apt-get install "
-                    "libeigen3-dev) and the pin wheel's headers")
-    tmp = Path(tempfile.mkdtemp())
-    (tmp / "aba.cpp").write_text(_CPP)
-    exe = tmp / "aba"
-    # Pinocchio's joint variant has more alternatives than Boost.MPL's preprocessed limit.
-    cmd = [cxx, "-O3", "-DNDEBUG", "-march=native", "-std=c++17",
-           "-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", "-DBOOST_MPL_LIMIT_LIST_SIZE=30",
-           "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30", str(tmp / "aba.cpp"), "-o", str(exe),
-           f"-I{prefix / 'include'}", f"-I{eigen}", f"-L{prefix / 'lib'}",
-           f"-Wl,-rpath,{prefix / 'lib'}", "-lpinocchio_default", "-lboost_serialization",
-           "-lboost_filesystem"]
-    build = subprocess.run(cmd, capture_output=True, text=True)
-    if build.returncode != 0:
-        last = (build.stderr.strip().splitlines() or ["?"])[-1][:200]
-        return {}, f"C++ floor not measured: build failed: {last}"
-    files = []
-    for name, model in models.items():
-        path = tmp / f"{name}.bin"
-        model.saveToBinary(str(path))
-        files.append(str(path))
-    run = subprocess.run([str(exe), *files], capture_output=True, text=True)
-    if run.returncode != 0:
-        return {}, f"C++ floor not measured: {run.stderr.strip()[:200]}"
-    times = dict(zip(models, map(float, run.stdout.split())))
-    return times, ("C++ column: g++ -O3 -march=native against the pin wheel's libpinocchio, "
-                   "the same models serialised from Python, median of 7 x 20000 calls")
+    if not native.load():
+        return {}, f"C++ floor not measured: {native.unavailable_reason()}"
+    times = {}
+    for name, robot in robots.items():
+        q = robot.configuration(robot.q_reference)
+        times[name] = native.floor(robot.model, q, np.full(robot.nv, 0.05),
+                                   np.full(robot.nv, 0.1), robot.frame_index)["aba"]
+    return times, ("C++ column: iiobs.native's timing loop (g++ -O3 against the pin wheel's "
+                   "libpinocchio), median of 7 x 20000 calls")
 
 
 def _plot(rows: list[dict], path: Path) -> None:
@@ -373,9 +414,8 @@ def run(out: Path, quick: bool = False) -> str:
     names = ARMS + [(f"chain_{n}", []) for n in CHAINS]
     print(f"per-step costs ({len(names)} robots)...", file=sys.stderr, flush=True)
     rows = [step_costs(name, locked, number, repeat, teleop_s) for name, locked in names]
-    print("C++ floor (compiles against the pin wheel, about a minute)...", file=sys.stderr,
-          flush=True)
-    cpp, cpp_note = cpp_aba_floor({name: load_robot(name, locked_joints=locked).model
+    print("C++ floor...", file=sys.stderr, flush=True)
+    cpp, cpp_note = cpp_aba_floor({name: load_robot(name, locked_joints=locked)
                                    for name, locked in names})
     for r in rows:
         r["cpp_aba"] = cpp.get(r["robot"])
@@ -384,8 +424,10 @@ def run(out: Path, quick: bool = False) -> str:
         chains = [(str(write_chain(n, tmp)), []) for n in (2, 5, 10, 20, 30, 40, 50)]
         btimes = bounds_times([("planar_2dof", []), ("ur5", []), ("panda", PANDA_FINGERS),
                                ("talos_arm", [])] + chains)
-    print("real-time factors...", file=sys.stderr, flush=True)
-    rtf = realtime_factors(2.0 if quick else 10.0)
+    print("control step against its C++ floor (40 s runs)...", file=sys.stderr, flush=True)
+    control = control_step_costs(4.0 if quick else 40.0, 0.5 if quick else 2.0)
+    print("lockstep batches...", file=sys.stderr, flush=True)
+    batched = batched_costs((1, 4, 16) if quick else (1, 16, 64, 256), 0.2 if quick else 0.5)
     print("estimators...", file=sys.stderr, flush=True)
     est = estimator_costs([("planar_2dof", []), ("panda", PANDA_FINGERS), ("chain_20", [])],
                           number // 4, repeat)
@@ -395,7 +437,7 @@ def run(out: Path, quick: bool = False) -> str:
     mem = memory(60.0 if quick else 600.0, 10)
     print("sweep throughput...", file=sys.stderr, flush=True)
     sweeps = sweep_throughput(4 if quick else 8, 1.0 if quick else 3.0)
-    text = report(rows, btimes, rtf, mem, cpp_note, real, est, sweeps)
+    text = report(rows, btimes, control, batched, mem, cpp_note, real, est, sweeps)
     out.mkdir(parents=True, exist_ok=True)
     (out / "RESULTS.md").write_text(text)
     _plot(rows, out / "cost_vs_n.png")
@@ -406,7 +448,7 @@ def _f(x, fmt="{:.2f}") -> str:
     return "n/a" if x is None else fmt.format(x)
 
 
-def report(rows, btimes, rtf, mem, cpp_note, real, est=(), sweeps=()) -> str:
+def report(rows, btimes, control, batched, mem, cpp_note, real, est=(), sweeps=()) -> str:
     cpu = platform.processor() or platform.machine()
     try:
         model = next(line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
@@ -452,11 +494,32 @@ def report(rows, btimes, rtf, mem, cpp_note, real, est=(), sweeps=()) -> str:
               "evaluations |", "|---|---|---|---|---|---|---|"]
     lines += [f"| {b['robot']} | {b['nv']} | {b['seconds']:.2f} | {b['cached_seconds']:.3f} | "
               f"{b['samples']} | {b['coriolis_samples']} | {b['evaluations']} |" for b in btimes]
-    lines += ["", "## Real-time factor (observer feedback, 1 kHz control)", "",
-              "| scenario | plant step (ms) | integrator | simulated s per wall-clock s |",
-              "|---|---|---|---|"]
-    lines += [f"| {r['scenario']} | {r['plant_dt'] * 1e3:.2f} | {r['integrator']} | "
-              f"{r['realtime_factor']:.1f} |" for r in rtf]
+    lines += ["", "## Control step against the C++ floor of its calls (observer feedback, 1 kHz)",
+              "", "A whole run of each scenario with its default logging, in the compiled loop "
+              "(`iiobs.lockstep`). Floor: the Pinocchio calls one control step makes (the "
+              "plant's ABA at each integrator stage and the interaction frame's Jacobian, the "
+              "observer's ABA, gravity compensation, logging's CRBA; `iiobs.bench.calls_per_step`), "
+              "each timed in C++ by `iiobs.native.floor` on the same models in this run. Goals: "
+              "ratio <= 2; >= 30x real time.", "",
+              "| pair | plant | log every | step (us) | C++ floor (us) | ratio | real-time factor "
+              "| Python loop step (us) |", "|---|---|---|---|---|---|---|---|"]
+    lines += [f"| {r['pair']} | {r['plant']} | {r['log_every']} | {r['step_us']:.1f} | "
+              f"{r['floor_us']:.1f} | {r['ratio']:.2f} | {r['realtime_factor']:.1f} | "
+              + (f"{r['python_step_us']:.0f} (x{r['python_step_us'] / r['step_us']:.1f})"
+                 if "python_step_us" in r else "") + " |" for r in control]
+    lines += ["", f"Real-time factor over a {control[0]['seconds']:.0f} s run; the Python loop "
+              "(still the one for joint sensors, packet channels and the other estimators) on a "
+              "short run of the same scenario, with its ratio to the compiled step.", "",
+              "## Lockstep batches (panda pair, 1 kHz, RK4 at 0.5 ms, log every 10)", "",
+              "K runs, each its own draw of the typical preset's plant errors and friction "
+              "(sensors and channels ideal), advanced in one compiled loop; per-run cost of a "
+              "control step. Goal: at K = 64, at most a fifth of the single-run step.", "",
+              "| K | per-run step (us) | vs compiled single run (K = 1) | vs Python-loop single "
+              "run |", "|---|---|---|---|"]
+    lines += [f"| {r['k']} | {r['per_run_us']:.1f} | {r['vs_single']:.2f} | "
+              f"{r['vs_python']:.3f} |" for r in batched]
+    lines += ["", f"Python-loop single run of the same point: {batched[0]['python_us']:.0f} us "
+              "per step."]
     if est:
         from .estimators import ESTIMATORS
 

@@ -18,7 +18,7 @@ from pathlib import Path
 from .errors import IiobsError
 from .scenario import FEEDBACKS, arm_scenario, resolve, scenario_data
 from .sweep.grid import Point
-from .sweep.runner import simulate_point, write_result
+from .sweep.runner import simulate_points, write_result
 from .teleop import TeleopResult
 
 COLUMNS = ("robot", "nv", "realism", "estimator", "rate_hz", "lam1", "lam2", "c", "kx_min", "kx_max",
@@ -154,18 +154,20 @@ def compare(entries: list[tuple[str, str | None]], out: str | Path, duration: fl
                                         duration=duration, progress=progress)
             sc.knobs = {n: t.knobs for n, t in found.items()}
             knobs.setdefault(label, {})[preset] = tuned_document(found, source)
+        # each run is a sweep point (robot x realism x estimator), its result kept in runs/;
+        # the estimators the compiled loop runs go through it in one lockstep batch
+        points = [Point({"robot": label, "realism": preset, "estimator": fb},
+                        scenario_data(sc), sc.source, fb, duration) for fb in estimators]
+        if progress:
+            print(f"[{label}, {preset}] {', '.join(estimators)}...", file=sys.stderr, flush=True)
+        done = simulate_points([p.task() for p in points], [setup] * len(points))
         runs = {}
-        # each run is a sweep point (robot x realism x estimator), its result kept in runs/
-        for fb in estimators:
-            point = Point({"robot": label, "realism": preset, "estimator": fb},
-                          scenario_data(sc), sc.source, fb, duration)
-            if progress:
-                print(f"[{label}, {preset}] {fb}...", file=sys.stderr, flush=True)
-            result, runs[fb] = simulate_point(point.task(), setup)
+        for fb, (result, run) in zip(estimators, done):
             write_result(out, result)
-            if runs[fb] is None:
+            if run is None:
                 raise IiobsError(f"{label} under {preset} with {fb}: {result['reason']}")
-            rows.append(_row(label, runs[fb], sc["control"]["rate_hz"]))
+            runs[fb] = run
+            rows.append(_row(label, run, sc["control"]["rate_hz"]))
         per_preset.setdefault(preset, {})[label] = runs
     write_tables(rows, out)
     (out / "tuned.json").write_text(json.dumps(knobs if doc is None else doc, indent=2))

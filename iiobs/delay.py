@@ -27,6 +27,10 @@ class DelayProfile:
     def __call__(self, t: float) -> float:
         raise NotImplementedError
 
+    def values(self, ts: np.ndarray) -> np.ndarray:
+        """d at each of the times ``ts`` (s): the compiled loop's delays for a block of steps."""
+        return np.array([self(t) for t in ts], float)
+
     def check(self, duration: float, dt: float = 1e-3) -> None:
         """Sample d on [0, duration] and raise, saying where, if A1 or causality fails."""
         ts = np.arange(0.0, duration + dt / 2, dt)
@@ -75,6 +79,9 @@ class ConstantDelay(DelayProfile):
     def __call__(self, t: float) -> float:
         return self.delay
 
+    def values(self, ts: np.ndarray) -> np.ndarray:
+        return np.full(len(ts), self.delay)
+
     def describe(self) -> str:
         return f"constant delay {self.delay} s"
 
@@ -112,6 +119,10 @@ class SinusoidalDelay(DelayProfile):
         return self.mean + self.amplitude * math.sin(
             2 * math.pi * self.frequency_hz * t + self.phase
         )
+
+    def values(self, ts: np.ndarray) -> np.ndarray:
+        return self.mean + self.amplitude * np.sin(
+            2 * math.pi * self.frequency_hz * np.asarray(ts, float) + self.phase)
 
     def describe(self) -> str:
         return (f"sinusoidal delay {self.mean} + {self.amplitude} sin(2 pi {self.frequency_hz} t"
@@ -156,6 +167,9 @@ class JitterDelay(DelayProfile):
 
     def __call__(self, t: float) -> float:
         return self.mean + float(self._a @ np.sin(self._w * t + self._phase))
+
+    def values(self, ts: np.ndarray) -> np.ndarray:
+        return self.mean + np.sin(np.outer(ts, self._w) + self._phase) @ self._a
 
     def describe(self) -> str:
         return f"jitter delay {self.mean} +/- {self.amplitude} s (seed {self.seed})"
@@ -214,6 +228,9 @@ class TraceDelay(DelayProfile):
 
     def __call__(self, t: float) -> float:
         return float(np.interp(t, self._t, self._d))
+
+    def values(self, ts: np.ndarray) -> np.ndarray:
+        return np.interp(ts, self._t, self._d)
 
     def describe(self) -> str:
         return self.name

@@ -504,9 +504,22 @@ def _estimator(name: str, robot: Robot, setup: Setup, side: str):
     return est, {"xh0": xh0, "r0": ob["r0"]}
 
 
-def simulate(setup: Setup, feedback: str, duration: float | None = None,
-             progress: bool = False) -> TeleopResult:
-    """One run of the scenario with ``feedback`` velocity (state, observer, finite_difference)."""
+@dataclass
+class PreparedRun:
+    """One run of a resolved scenario, built and checked, not yet run: its Teleoperator, the
+    timing :meth:`Teleoperator.plan` checked, and the keyword arguments of its start."""
+
+    setup: Setup
+    feedback: str
+    tele: Teleoperator
+    plan: Any
+    initial: dict
+    label: str
+
+
+def prepare_run(setup: Setup, feedback: str, duration: float | None = None) -> PreparedRun:
+    """The run of ``setup`` with ``feedback`` velocity (state, observer, finite_difference,
+    ...), ``duration`` s (default: the scenario's); warns if its gains violate Eq. 14."""
     sc = setup.scenario
     est_m, init_m = _estimator(feedback, setup.master, setup, "master")
     est_s, init_s = _estimator(feedback, setup.slave, setup, "slave")
@@ -518,18 +531,54 @@ def simulate(setup: Setup, feedback: str, duration: float | None = None,
         warnings.warn(f"{sc.name}: gains violate Eq. 14 ({tele.gain_check.describe()}); "
                       "stability is not guaranteed", stacklevel=2)
     ctl = sc["control"]
-    dt = 1.0 / ctl["rate_hz"]
-    plant_dt = None if ctl["plant_dt"] == "auto" else ctl["plant_dt"]
-    result = tele.simulate(
-        duration if duration is not None else sc[""]["duration"], control_dt=dt,
-        plant_dt=plant_dt, q0_master=setup.q0_master, q0_slave=setup.q0_slave,
-        v0_master=setup.v0_master, v0_slave=setup.v0_slave, init_master=init_m,
-        init_slave=init_s, log_every=ctl["log_every"], progress=progress,
-        label=f"{sc.name} [{feedback}]", integrator=ctl["integrator"],
-    )
-    result.info.update(
-        scenario=sc.name, feedback=feedback,
-        bounds_master=setup.bounds_master.as_dict(), bounds_slave=setup.bounds_slave.as_dict(),
-    )
-    result.metrics = run_metrics(result)
-    return result
+    plan = tele.plan(duration if duration is not None else sc[""]["duration"],
+                     1.0 / ctl["rate_hz"], None if ctl["plant_dt"] == "auto" else ctl["plant_dt"],
+                     ctl["log_every"], ctl["integrator"])
+    initial = {"q0_master": setup.q0_master, "q0_slave": setup.q0_slave,
+               "v0_master": setup.v0_master, "v0_slave": setup.v0_slave,
+               "init_master": init_m, "init_slave": init_s}
+    return PreparedRun(setup, feedback, tele, plan, initial, f"{sc.name} [{feedback}]")
+
+
+#: The compiled loop's logs of one batch stay under this many bytes: a larger group of runs
+#: is split into several batches.
+BATCH_LOG_BYTES = 1 << 29
+
+
+def run_prepared(runs: list[PreparedRun], progress: bool = False) -> list[TeleopResult]:
+    """Run ``runs``: those that the compiled loop supports and that share an arm pair and a
+    timing in lockstep batches (:func:`iiobs.lockstep.run_planned`), each with the result it
+    gets alone; the others one by one. Results in the order of ``runs``."""
+    from .lockstep import pair_key, run_planned, unsupported
+
+    results: list[TeleopResult | None] = [None] * len(runs)
+    groups: dict[tuple, list[int]] = {}
+    for i, run in enumerate(runs):
+        if unsupported(run.tele) is None:
+            groups.setdefault((run.plan, pair_key(run.tele)), []).append(i)
+        else:
+            results[i] = run.tele.run(run.plan, run.tele.start(run.plan, **run.initial),
+                                      progress, run.label, engine="python")
+    for (plan, _), members in groups.items():
+        per_run = plan.n_log * 8 * (16 * runs[members[0]].tele.nv + 30)
+        size = max(1, BATCH_LOG_BYTES // per_run)
+        for first in range(0, len(members), size):
+            batch = members[first:first + size]
+            starts = [runs[i].tele.start(plan, **runs[i].initial) for i in batch]
+            label = runs[batch[0]].label if len(batch) == 1 else f"{len(batch)} runs in lockstep"
+            done = run_planned([runs[i].tele for i in batch], plan, starts, progress, label)
+            for i, result in zip(batch, done):
+                results[i] = result
+    for run, result in zip(runs, results):
+        sc = run.setup.scenario
+        result.info.update(scenario=sc.name, feedback=run.feedback,
+                           bounds_master=run.setup.bounds_master.as_dict(),
+                           bounds_slave=run.setup.bounds_slave.as_dict())
+        result.metrics = run_metrics(result)
+    return results
+
+
+def simulate(setup: Setup, feedback: str, duration: float | None = None,
+             progress: bool = False) -> TeleopResult:
+    """One run of the scenario with ``feedback`` velocity (state, observer, finite_difference)."""
+    return run_prepared([prepare_run(setup, feedback, duration)], progress)[0]

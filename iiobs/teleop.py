@@ -10,6 +10,10 @@ With a :class:`~iiobs.realism.Realism` that is not ideal, the plants are perturb
 models (inertias, payload) with joint friction, the estimators and controllers see positions
 and torques through :class:`~iiobs.realism.JointSensor`, and the channels lose and reorder
 packets; the ideal case runs the code of the ideal simulation unchanged.
+
+This module's loop is the reference. :mod:`iiobs.lockstep` runs the same steps compiled (and
+several runs of one arm pair at once) whenever it supports the run, which ``simulate`` does by
+default; the tests hold the two to 1e-9 rad.
 """
 
 from __future__ import annotations
@@ -259,6 +263,8 @@ class Teleoperator:
                              stream(self.realism.seed, name))
 
     # ---- simulation --------------------------------------------------------------------
+    ENGINES = ("auto", "compiled", "python")
+
     def simulate(
         self,
         duration: float,
@@ -274,6 +280,7 @@ class Teleoperator:
         progress: bool = False,
         label: str = "",
         integrator: str = "rk4",
+        engine: str = "auto",
     ) -> TeleopResult:
         """Run for ``duration`` s. ``plant_dt`` defaults to control_dt / 2 (at most 0.5 ms):
         on the paper's scenario and kinova's (1 kN/m, 100 N s/m wall) it is within 1e-5 rad of
@@ -281,8 +288,33 @@ class Teleoperator:
         (e.g. ``{"xh0": [...], "r0": 2.0}``). Logs every ``log_every``-th control step.
         Divergence (non-finite or blown-up state) stops the run and keeps what was computed.
         ``integrator``: "rk4" (default) or "semi_implicit_euler" (4x cheaper per plant step,
-        first order).
+        first order). ``engine``: "auto" runs the compiled loop of :mod:`iiobs.lockstep` when it
+        supports this run (same results, a fraction of the time) and the Python loop otherwise;
+        "compiled" insists on it, "python" never uses it.
         """
+        plan = self.plan(duration, control_dt, plant_dt, log_every, integrator)
+        start = self.start(plan, q0_master, q0_slave, v0_master, v0_slave, init_master,
+                           init_slave)
+        return self.run(plan, start, progress, label, engine)
+
+    def run(self, plan: "RunPlan", start, progress: bool = False, label: str = "",
+            engine: str = "auto") -> TeleopResult:
+        """Run ``plan`` from ``start`` (what :meth:`start` returned); see :meth:`simulate`."""
+        if engine not in self.ENGINES:
+            raise IiobsError(f"engine must be one of {', '.join(self.ENGINES)}, got {engine!r}")
+        if engine != "python":
+            from .lockstep import run_planned, unsupported
+
+            why = unsupported(self)
+            if why is None:
+                return run_planned([self], plan, [start], progress, label)[0]
+            if engine == "compiled":
+                raise IiobsError(f"engine 'compiled' cannot run this: {why}")
+        return self._simulate_python(plan, start, progress, label)
+
+    def plan(self, duration: float, control_dt: float, plant_dt: float | None, log_every: int,
+             integrator: str) -> "RunPlan":
+        """The checked timing of a run (see :meth:`simulate` for the arguments)."""
         if not (math.isfinite(duration) and duration > 0):
             raise IiobsError(f"duration must be a positive number of seconds, got {duration!r}")
         if not (math.isfinite(control_dt) and 0 < control_dt <= duration):
@@ -296,9 +328,16 @@ class Teleoperator:
         if integrator not in self.INTEGRATORS:
             raise IiobsError(f"integrator must be one of {', '.join(self.INTEGRATORS)}, "
                              f"got {integrator!r}")
-        advance = self._rk4 if integrator == "rk4" else self._semi_implicit_euler
         substeps = max(1, int(round(control_dt / plant_dt)))
-        h = control_dt / substeps
+        steps = int(round(duration / control_dt))
+        return RunPlan(duration, control_dt, control_dt / substeps, substeps, steps, log_every,
+                       integrator)
+
+    def start(self, plan: "RunPlan", q0_master=None, q0_slave=None, v0_master=None,
+              v0_slave=None, init_master: dict | None = None,
+              init_slave: dict | None = None) -> tuple[np.ndarray, ...]:
+        """Checked initial (q_m, q_s, v_m, v_s); makes the sensors and resets the estimators on
+        their first readings."""
         n, m, s = self.nv, self.master, self.slave
         qm = check_vector("q0_master", m.robot.q_reference if q0_master is None else q0_master, n).copy()
         qs = check_vector("q0_slave", s.robot.q_reference if q0_slave is None else q0_slave, n).copy()
@@ -310,20 +349,26 @@ class Teleoperator:
             sensor_spec = self.realism.sensor
         for side, role, q, v in ((m, "master", qm, vm), (s, "slave", qs, vs)):
             side.sensor = None if sensor_spec is None else JointSensor(
-                sensor_spec, n, control_dt, stream(self.realism.seed, f"sensor_{role}"))
+                sensor_spec, n, plan.control_dt, stream(self.realism.seed, f"sensor_{role}"))
             side.y = q if side.sensor is None else side.sensor.start(q, v)
         m.estimator.reset(m.y, **(init_master or {}))
         s.estimator.reset(s.y, **(init_slave or {}))
+        return qm, qs, vm, vs
+
+    def _simulate_python(self, plan: "RunPlan", start, progress: bool,
+                         label: str) -> TeleopResult:
+        advance = self._rk4 if plan.integrator == "rk4" else self._semi_implicit_euler
+        control_dt, h, substeps, steps = plan.control_dt, plan.h, plan.substeps, plan.steps
+        log_every = plan.log_every
+        n, m, s = self.nv, self.master, self.slave
+        qm, qs, vm, vs = start
         ch_m = self._channel(self.delay_master, m.y, "channel_master")  # master -> slave, d_m
         ch_s = self._channel(self.delay_slave, s.y, "channel_slave")  # slave -> master, d_s
-        steps = int(round(duration / control_dt))
-        n_log = steps // log_every + 1
-        log = _Log(n_log, n, residual=self.realism is not None)
+        log = _Log(plan.n_log, n, residual=self.realism is not None)
         u_m, u_s = np.zeros(n), np.zeros(n)
         diverged = None
         wall_start = time.perf_counter()
-        last_report = -1
-        tty = progress and sys.stderr.isatty()
+        progress = Progress(label, plan.steps) if progress else None
         interrupted = None
         k = 0
         try:
@@ -364,23 +409,29 @@ class Teleoperator:
                 diverged = _blown_up(t + control_dt, qm, vm, qs, vs)
                 if diverged:
                     break
-                if tty and (pct := int(100 * k / steps)) != last_report:
-                    last_report = pct
-                    print(f"\r{label} {pct:3d}% (t = {t:.1f} s)", end="", file=sys.stderr, flush=True)
+                if progress is not None:
+                    progress.update(k, t)
         except KeyboardInterrupt:
             interrupted = f"t = {k * control_dt:.4f} s"
-        if tty:
-            print(f"\r{label} done in {time.perf_counter() - wall_start:.1f} s".ljust(50),
-                  file=sys.stderr)
         wall = time.perf_counter() - wall_start
+        if progress is not None:
+            progress.done(wall)
         t_arr, series = log.finish()
+        info = self.run_info(plan, t_arr, wall, channels_in=(ch_s, ch_m))
+        return TeleopResult(t_arr, series, info, diverged=diverged, interrupted=interrupted)
+
+    def run_info(self, plan: "RunPlan", t: np.ndarray, wall: float, channels_in=(None, None),
+                 engine: str = "python") -> dict:
+        """The ``info`` of a run's result: what was run, on which engine, how long it took
+        (wall, s)."""
+        m, s = self.master, self.slave
         info = {
-            "master": m.robot.name, "slave": s.robot.name, "nv": n,
+            "master": m.robot.name, "slave": s.robot.name, "nv": self.nv,
             "estimator_master": m.estimator.name, "estimator_slave": s.estimator.name,
-            "duration": duration, "simulated": float(t_arr[-1]) if t_arr.size else 0.0,
-            "control_dt": control_dt, "plant_dt": h, "integrator": integrator,
-            "wall_clock_s": wall,
-            "realtime_factor": (float(t_arr[-1]) / wall) if wall > 0 and t_arr.size else None,
+            "duration": plan.duration, "simulated": float(t[-1]) if t.size else 0.0,
+            "control_dt": plan.control_dt, "plant_dt": plan.h, "integrator": plan.integrator,
+            "engine": engine, "wall_clock_s": wall,
+            "realtime_factor": (float(t[-1]) / wall) if wall > 0 and t.size else None,
             "gains": {"p": self.p.tolist(), "k_master": m.k.tolist(), "k_slave": s.k.tolist()},
             "gain_condition": self.gain_check.as_dict(),
             "dbar_master": self.delay_master.dbar, "dbar_slave": self.delay_slave.dbar,
@@ -392,8 +443,46 @@ class Teleoperator:
                 role: {"sensor": side.sensor.stats() if side.sensor is not None else None,
                        "channel_in": ch.stats() if isinstance(ch, PacketChannel) else None,
                        "friction": side.friction.as_dict() if side.friction else None}
-                for role, side, ch in (("master", m, ch_s), ("slave", s, ch_m))}
-        return TeleopResult(t_arr, series, info, diverged=diverged, interrupted=interrupted)
+                for role, side, ch in (("master", m, channels_in[0]),
+                                       ("slave", s, channels_in[1]))}
+        return info
+
+
+@dataclass(frozen=True)
+class RunPlan:
+    """A run's timing: ``steps`` control steps of ``control_dt`` (s), each ``substeps`` plant
+    steps of ``h`` (s) with ``integrator``, logging every ``log_every``-th step."""
+
+    duration: float
+    control_dt: float
+    h: float
+    substeps: int
+    steps: int
+    log_every: int
+    integrator: str
+
+    @property
+    def n_log(self) -> int:
+        return self.steps // self.log_every + 1
+
+
+class Progress:
+    """``label  37% (t = 14.8 s)`` on stderr while a run goes, when stderr is a terminal."""
+
+    def __init__(self, label: str, steps: int) -> None:
+        self.label, self.steps = label, max(steps, 1)
+        self.tty = sys.stderr.isatty()
+        self._last = -1
+
+    def update(self, k: int, t: float) -> None:
+        if self.tty and (pct := int(100 * k / self.steps)) != self._last:
+            self._last = pct
+            print(f"\r{self.label} {pct:3d}% (t = {t:.1f} s)", end="", file=sys.stderr,
+                  flush=True)
+
+    def done(self, wall: float) -> None:
+        if self.tty:
+            print(f"\r{self.label} done in {wall:.1f} s".ljust(50), file=sys.stderr)
 
 
 def _blown_up(t: float, qm, vm, qs, vs) -> str | None:

@@ -203,21 +203,44 @@ def test_output_paths_are_checked_before_any_work(out, text, tmp_path, capsys):
         assert time.perf_counter() - start < 2.0  # refused before any simulation
 
 
-def test_ctrl_c_keeps_the_series_computed_so_far(tmp_path, capsys, monkeypatch):
-    original = Teleoperator._interaction
+@pytest.mark.parametrize("engine", ["python", "compiled"])
+def test_ctrl_c_keeps_the_series_computed_so_far(engine, tmp_path, capsys, monkeypatch):
+    from iiobs import lockstep
 
-    def interrupt_at_half_a_second(self, side, t, q, v):
-        if t >= 0.5:
-            raise KeyboardInterrupt
-        return original(self, side, t, q, v)
+    if engine == "python":
+        original = Teleoperator._interaction
 
-    monkeypatch.setattr(Teleoperator, "_interaction", interrupt_at_half_a_second)
+        def interrupt_at_half_a_second(self, side, t, q, v):
+            if t >= 0.5:
+                raise KeyboardInterrupt
+            return original(self, side, t, q, v)
+
+        monkeypatch.setattr(Teleoperator, "_interaction", interrupt_at_half_a_second)
+        monkeypatch.setattr(lockstep, "unsupported", lambda tele: "the test's Python loop")
+    else:
+        if lockstep.unsupported(_paper_tele()) is not None:
+            pytest.skip("no compiled library")
+        run_chunk = lockstep._run
+
+        def interrupt_at_half_a_second(k0, *args):
+            if k0 >= 500:
+                raise KeyboardInterrupt
+            return run_chunk(k0, *args)
+
+        monkeypatch.setattr(lockstep, "CHUNK", 100)
+        monkeypatch.setattr(lockstep, "_run", interrupt_at_half_a_second)
     assert main(["run", "--duration", "2", "--feedback", "observer", "--out",
                  str(tmp_path)]) == 130
     err = capsys.readouterr().err
     assert "interrupted (observer at t = 0.49" in err
     t = np.load(tmp_path / "observer.npz")["t"]
     assert 0.4 < t[-1] < 0.5 and (tmp_path / "metrics.json").is_file()
+
+
+def _paper_tele():
+    from iiobs.scenario import paper_scenario, prepare_run, resolve
+
+    return prepare_run(resolve(paper_scenario()), "observer", 0.1).tele
 
 
 # ---- random chains and trees ----------------------------------------------------------------

@@ -68,6 +68,10 @@ class TrueVelocity:
         self._xh[:] = x_true
         return self._xh
 
+    def restore_state(self, xh: np.ndarray) -> None:
+        """Take back the estimate the compiled loop (iiobs.lockstep) ended with."""
+        self._xh[:] = xh
+
     @property
     def xh(self) -> np.ndarray:
         return self._xh

@@ -92,6 +92,17 @@ class FiniteDifference:
             s[1] = b2 * x - a2 * self._xh
         return self._xh
 
+    def compiled_state(self) -> tuple[float, np.ndarray, np.ndarray] | None:
+        """(cutoff (Hz, NaN: no filter), xh, last y) for the compiled loop (iiobs.lockstep),
+        which runs the first-order filter only."""
+        if self.order != 1:
+            return None
+        return (math.nan if self.cutoff_hz is None else self.cutoff_hz), self._xh, self._y
+
+    def restore_state(self, xh: np.ndarray, y: np.ndarray) -> None:
+        self._xh[:] = xh
+        self._y[:] = y
+
     @property
     def xh(self) -> np.ndarray:
         return self._xh

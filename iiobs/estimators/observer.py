@@ -173,6 +173,17 @@ def _advance(z, y_prev, y, u, f, dt, p) -> int:
     return 0
 
 
+def failure_message(code: int, y: np.ndarray, z: np.ndarray, p: np.ndarray, dt: float) -> str:
+    """What a non-zero code of :func:`_advance` means, at the state (z, y) it left untouched."""
+    n = y.shape[0]
+    if code == 2:
+        return (f"observer: f = M^-1(-C xh - g + u) is not finite at y = {y.tolist()}, "
+                f"xh = {z[:n].tolist()}")
+    r, sh = float(z[n]), float(z[n + 1])
+    return (f"observer diverged: r or sigma_hat overflows this step (r = {r:.3g}, "
+            f"sigma_hat = {sh:.3g}, kx = {gain_kx(r, sh, p):.3g}, dt = {dt})")
+
+
 def _identity(q: np.ndarray) -> np.ndarray:
     return q
 
@@ -396,15 +407,20 @@ class AugmentedIIObserver:
         check_dt(dt)
         check_vector("y", y, self.nv)
         check_vector("u", u, self.nv)
-        if code == 2:
-            raise IiobsError(
-                f"observer: f = M^-1(-C xh - g + u) is not finite at y = {self._y.tolist()}, "
-                f"xh = {self._xh.tolist()}"
-            )
-        raise IiobsError(
-            f"observer diverged: r or sigma_hat overflows this step (r = {self.r:.3g}, "
-            f"sigma_hat = {self.sigma_hat:.3g}, kx = {self.kx:.3g}, dt = {dt})"
-        )
+        raise IiobsError(failure_message(code, self._y, self._z, self._p, dt))
+
+    # ---- the compiled loop's view of the state (iiobs.lockstep) --------------------------
+    def compiled_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """(packed parameters, (xh, r, sh), last y) for the compiled loop, or None when the
+        disturbance extension is on (which it does not run)."""
+        if self._wd:
+            return None
+        return self._p, self._z, self._y
+
+    def restore_state(self, z: np.ndarray, y: np.ndarray) -> None:
+        """Take back the state the compiled loop ended with."""
+        self._z[:] = z
+        self._y[:] = y
 
     # ---- analysis ----------------------------------------------------------------------
     def estimation_error(self, x_true) -> np.ndarray:

@@ -251,6 +251,14 @@ def _build(cls, table: dict, where: str, source: str):
         raise IiobsError(f"{source}: {exc}") from None
 
 
+def plant_only_table(preset: str, seed: int = 0) -> dict:
+    """A [realism] table with ``preset``'s plant errors and friction but ideal sensors and
+    channels: what the compiled lockstep loop (iiobs.lockstep) runs."""
+    return {"preset": preset, "seed": seed,
+            "sensor": {f.name: f.default for f in fields(SensorSpec)},
+            "channel": {f.name: f.default for f in fields(ChannelSpec)}}
+
+
 def realism_from_table(table: dict | None, source: str = "realism") -> Realism:
     """A [realism] table (as read from TOML): its ``preset`` (default ideal) gives the starting
     values, and each section's keys override them."""

@@ -26,41 +26,93 @@ from ..schema import json_default
 from .grid import METRICS, Point, Sweep
 
 
-def simulate_point(task: dict, setup=None):
-    """Run one point in this process: (its result document, the run or None). ``setup``: the
-    point's scenario already resolved (by a caller that resolved it to check it first), else
-    it is parsed and resolved here."""
-    from ..scenario import parse_scenario, resolve, simulate
+def simulate_points(tasks: list[dict], setups: list | None = None) -> list[tuple[dict, object]]:
+    """Run points in this process: for each, (its result document, the run or None). Points
+    that share an arm pair and a timing run in compiled lockstep batches
+    (:func:`iiobs.scenario.run_prepared`), each with the result it gets alone. ``setups``: the
+    points' scenarios already resolved (by a caller that resolved them to check them first),
+    else each is parsed and resolved here."""
+    from ..scenario import parse_scenario, prepare_run, resolve, run_prepared
 
     start = time.perf_counter()
-    doc = {"key": task["key"], "values": task["values"], "digest": task["digest"],
-           "estimator": task["estimator"], "scenario": task["scenario"]}
-    run = None
-    with warnings.catch_warnings(record=True) as caught:
+    docs = [{"key": t["key"], "values": t["values"], "digest": t["digest"],
+             "estimator": t["estimator"], "scenario": t["scenario"]} for t in tasks]
+    caught: list[list] = [[] for _ in tasks]
+    prepared = {}
+    for i, task in enumerate(tasks):
+        with warnings.catch_warnings(record=True) as caught[i]:
+            warnings.simplefilter("always")
+            try:
+                setup = setups[i] if setups is not None else None
+                if setup is None:
+                    setup = resolve(parse_scenario(copy.deepcopy(task["scenario"]),
+                                                   task["source"]))
+                prepared[i] = prepare_run(setup, task["estimator"], task["duration"])
+            except IiobsError as exc:
+                docs[i].update(status="failed", reason=str(exc), metrics={}, timing={})
+    with warnings.catch_warnings(record=True) as during:
         warnings.simplefilter("always")
+        runs = dict(zip(prepared, run_prepared(list(prepared.values()))))
+    for i, run in runs.items():
+        if run.interrupted:
+            # the run keeps its partial series for `iiobs run`; a sweep point is whole or not
+            # recorded
+            raise KeyboardInterrupt
+        m = run.metrics
+        docs[i]["metrics"] = {k: m.get(k) for k in METRICS}
+        docs[i]["status"] = "ok" if run.diverged is None else "failed"
+        docs[i]["reason"] = None if run.diverged is None else f"diverged at {run.diverged}"
+        docs[i]["timing"] = {"wall_s": m["wall_s"], "realtime_factor": m["realtime_factor"],
+                             "engine": run.info["engine"]}
+    share = (time.perf_counter() - start) / max(len(tasks), 1)
+    for doc, found in zip(docs, caught):
+        doc["warnings"] = sorted({str(w.message) for w in found + during})
+        doc["timing"]["seconds"] = share
+    return [(doc, runs.get(i)) for i, doc in enumerate(docs)]
+
+
+def simulate_point(task: dict, setup=None):
+    """One point: (its result document, the run or None); see :func:`simulate_points`."""
+    return simulate_points([task], None if setup is None else [setup])[0]
+
+
+def run_points(tasks: list[dict]) -> list[dict]:
+    """A worker's task, a batch of points: their documents (the runs stay in the worker)."""
+    return [doc for doc, _ in simulate_points(tasks)]
+
+
+#: Points per batch at most: a worker returns a batch's results when all of it is done.
+BATCH = 64
+
+
+def batches(todo: list[Point], workers: int) -> list[list[Point]]:
+    """The points to run, in batches of one arm pair, timing and duration whose sensors and
+    channels are ideal (what the compiled lockstep loop runs), spread over ``workers``;
+    every other point alone."""
+    from ..scenario import parse_scenario
+
+    groups: dict[str, list[Point]] = {}
+    for i, point in enumerate(todo):
+        task = point.task()
         try:
-            if setup is None:
-                setup = resolve(parse_scenario(copy.deepcopy(task["scenario"]), task["source"]))
-            run = simulate(setup, task["estimator"], duration=task["duration"])
-            if run.interrupted:
-                # the run keeps its partial series for `iiobs run`; a sweep point is whole
-                # or not recorded
-                raise KeyboardInterrupt
-            m = run.metrics
-            doc["metrics"] = {k: m.get(k) for k in METRICS}
-            doc["status"] = "ok" if run.diverged is None else "failed"
-            doc["reason"] = None if run.diverged is None else f"diverged at {run.diverged}"
-            doc["timing"] = {"wall_s": m["wall_s"], "realtime_factor": m["realtime_factor"]}
-        except IiobsError as exc:
-            doc.update(status="failed", reason=str(exc), metrics={}, timing={})
-    doc["warnings"] = sorted({str(w.message) for w in caught})
-    doc["timing"]["seconds"] = time.perf_counter() - start
-    return doc, run
-
-
-def run_point(task: dict) -> dict:
-    """A worker's task: :func:`simulate_point`'s document (the run stays in the worker)."""
-    return simulate_point(task)[0]
+            sc = parse_scenario(copy.deepcopy(task["scenario"]), task["source"])
+            realism = sc.realism
+            alone = not (realism.sensor.is_ideal and realism.channel.is_ideal)
+        except IiobsError:
+            alone = True  # it fails on its own, with its reason
+        if alone:
+            groups[f"alone {i}"] = [point]
+            continue
+        ctl = sc["control"]
+        key = json.dumps([sc["robots"], ctl["rate_hz"], ctl["plant_dt"], ctl["integrator"],
+                          ctl["log_every"], task["duration"]], sort_keys=True,
+                         default=json_default)
+        groups.setdefault(key, []).append(point)
+    out = []
+    for members in groups.values():
+        size = min(BATCH, max(1, -(-len(members) // workers)))
+        out += [members[i:i + size] for i in range(0, len(members), size)]
+    return out
 
 
 def result_path(out: Path, point: Point) -> Path:
@@ -135,31 +187,34 @@ def run_sweep(sweep: Sweep, out: str | Path, workers: int | None = None,
         track.update(doc)
 
     if todo:
+        work = batches(todo, 1 if dask is None and workers == 1 else workers)
         if dask is not None:
-            _run_dask(todo, dask, workers, finished)
+            _run_dask(work, dask, workers, finished)
         elif workers == 1:
-            for point in todo:
-                finished(run_point(point.task()))
+            for batch in work:
+                for doc in run_points([p.task() for p in batch]):
+                    finished(doc)
         else:
-            _run_pool(todo, workers, finished)
+            _run_pool(work, workers, finished)
     return [done[p.key] for p in sweep.points]
 
 
-def _run_pool(todo: list[Point], workers: int, finished) -> None:
+def _run_pool(work: list[list[Point]], workers: int, finished) -> None:
     # spawn, not fork: a forked child inherits the parent's BLAS and numba threads' state
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"))
     try:
-        pending = {pool.submit(run_point, p.task()) for p in todo}
+        pending = {pool.submit(run_points, [p.task() for p in batch]) for batch in work}
         while pending:
             ready, pending = wait(pending, return_when=FIRST_COMPLETED)
             for future in ready:
-                finished(future.result())
+                for doc in future.result():
+                    finished(doc)
     finally:
         # on Ctrl-C, drop what has not started; finished points are already on disk
         pool.shutdown(wait=False, cancel_futures=True)
 
 
-def _run_dask(todo: list[Point], address: str, workers: int, finished) -> None:
+def _run_dask(work: list[list[Point]], address: str, workers: int, finished) -> None:
     try:
         from distributed import Client, LocalCluster, as_completed
     except ImportError:
@@ -176,10 +231,12 @@ def _run_dask(todo: list[Point], address: str, workers: int, finished) -> None:
     except OSError as exc:
         raise IiobsError(f"--dask {address}: cannot reach the scheduler ({exc})") from None
     try:
-        futures = [client.submit(run_point, p.task(), key=f"iiobs-{p.key}-{p.digest}",
-                                 pure=False) for p in todo]
+        futures = [client.submit(run_points, [p.task() for p in batch],
+                                 key=f"iiobs-{batch[0].key}-{batch[0].digest}-{len(batch)}",
+                                 pure=False) for batch in work]
         for future in as_completed(futures):
-            finished(future.result())
+            for doc in future.result():
+                finished(doc)
     finally:
         client.close()
         if cluster is not None:
