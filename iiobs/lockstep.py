@@ -168,7 +168,7 @@ def _advance_plant(rk4, side, si, fs, sv, plant, tau, t, q, v, h, substeps, inte
             v[j] = v[j] + sixth * (a1[j] + 2.0 * a2[j] + 2.0 * a3[j] + a4[j])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _receive(ch_t, ch_v, ch_i, ch_last, initial, t, d, out):
     """DelayChannel.receive on a ring buffer: the signal at t - d, linearly interpolated.
     Returns False if t - d went back in time."""
@@ -194,7 +194,7 @@ def _receive(ch_t, ch_v, ch_i, ch_last, initial, t, d, out):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _send(ch_t, ch_v, ch_i, t, y):
     cap = ch_t.shape[0]
     head, count = ch_i[0], ch_i[1]
@@ -207,7 +207,7 @@ def _send(ch_t, ch_v, ch_i, t, y):
     ch_i[0], ch_i[1] = head, count + 1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _blown(x, limit):
     peak = 0.0
     for j in range(x.shape[0]):
