@@ -112,8 +112,11 @@ def teleop_step_us(name: str, locked, seconds: float) -> tuple[float, float, flo
 def realism_costs(seconds: float) -> list[dict]:
     """Wall time per 1 kHz control step (observer feedback) under each realism preset, with
     logging every 100 steps and at every step (where the torque-residual log costs an ABA and
-    an RNEA per side), and its ratio to the ideal step of the same logging."""
+    an RNEA per side), and its ratio to the ideal step of the same logging: all in the Python
+    loop, which is where joint sensors and packet channels run; and the compiled loop's ideal
+    step beside it."""
     from .realism import PRESET_NAMES
+    from .scenario import prepare_run
 
     rows = []
     for label, make in (("paper (planar_2dof)", paper_scenario),
@@ -124,11 +127,20 @@ def realism_costs(seconds: float) -> list[dict]:
                 sc = make().with_realism(preset)
                 sc.values["control"]["log_every"] = log_every
                 setup = resolve(sc)
-                us = float(np.median([simulate(setup, "observer", duration=seconds)
-                                      .info["wall_clock_s"] for _ in range(3)])) / seconds * 1e3
+                walls = []
+                for _ in range(3):
+                    run = prepare_run(setup, "observer", seconds)
+                    walls.append(run.tele.run(run.plan, run.tele.start(run.plan, **run.initial),
+                                              engine="python").info["wall_clock_s"])
+                us = float(np.median(walls)) / seconds * 1e3
                 ideal = us if preset == "ideal" else ideal
-                rows.append({"scenario": label, "log_every": log_every, "realism": preset,
-                             "step_us": us, "ratio": us / ideal})
+                row = {"scenario": label, "log_every": log_every, "realism": preset,
+                       "step_us": us, "ratio": us / ideal}
+                if preset == "ideal":
+                    row["compiled_us"] = float(np.median([
+                        simulate(setup, "observer", duration=seconds).info["wall_clock_s"]
+                        for _ in range(3)])) / seconds * 1e3
+                rows.append(row)
     return rows
 
 
@@ -534,12 +546,14 @@ def report(rows, btimes, control, batched, mem, cpp_note, real, est=(), sweeps=(
     lines += ["", "## Cost of the realism layer (observer feedback, RK4 plant at 0.5 ms)", "",
               "Sensors (noise, quantization, jitter, stale and dropped samples, torque errors), "
               "perturbed plants with friction, and packet channels, against the ideal step of "
-              "the same logging. Logging every step adds the torque model residual (one ABA and "
-              "one RNEA per side).", "",
-              "| scenario | log every | realism | control step (us) | ratio to ideal |",
-              "|---|---|---|---|---|"]
+              "the same logging, all in the Python loop (where joint sensors and packet channels "
+              "run); the compiled loop's ideal step beside it. Logging every step adds the "
+              "torque model residual (one ABA and one RNEA per side).", "",
+              "| scenario | log every | realism | control step, Python loop (us) | ratio to ideal "
+              "| compiled loop, ideal (us) |", "|---|---|---|---|---|---|"]
     lines += [f"| {r['scenario']} | {r['log_every']} | {r['realism']} | {r['step_us']:.1f} | "
-              f"{r['ratio']:.2f} |" for r in real]
+              f"{r['ratio']:.2f} | " + (f"{r['compiled_us']:.1f}" if "compiled_us" in r else "")
+              + " |" for r in real]
     if sweeps:
         lines += ["", "## Sweep throughput", "",
                   f"One grid of {sweeps[0]['points']} points (the paper's scenario under typical "

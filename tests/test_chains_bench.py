@@ -47,7 +47,7 @@ def test_bench_measures_and_reports():
                   [{"scenario": "paper", "log_every": 1, "realism": "typical", "step_us": 30.0,
                     "ratio": 1.3}])
     assert "| planar_2dof | 2 | n/a |" in text and "## Memory" in text
-    assert "| paper | 1 | typical | 30.0 | 1.30 |" in text
+    assert "| paper | 1 | typical | 30.0 | 1.30 |  |" in text
     assert "| paper | RK4 | 1 | 40.0 | 25.0 | 1.60 | 25.0 | 800 (x20.0) |" in text
     assert "| 1 | 150.0 | 1.00 | 0.150 |" in text
 
