@@ -26,7 +26,7 @@ from numba import njit
 from . import native
 from .errors import IiobsError
 from .estimators import AugmentedIIObserver, FiniteDifference, TrueVelocity
-from .estimators.observer import _advance, failure_message, gain_ks, gain_kx
+from .estimators.observer import _CR, _advance, failure_message, gain_ks, gain_kx
 from .friction import _torque as friction_torque
 from .native import calls
 
@@ -375,7 +375,7 @@ def _run(k0, k1, steps, dt, h, substeps, rk4, log_every, flags, pgain, hand, sid
                                 row += M[a, b] * ((vs[b] - zs[b]) / rr)
                             quad += ((vs[a] - zs[a]) / rr) * row
                         st = sigma - sh
-                        vo += 0.25 * (2.0 * quad + 2.0 * (rr - p[3]) ** 2 + st * st)
+                        vo += 0.25 * (2.0 * quad + 2.0 * (rr - p[_CR]) ** 2 + st * st)
                     else:
                         ls[5 + s] = ls[7 + s] = ls[9 + s] = ls[11 + s] = math.nan
                         vo = math.nan
