@@ -62,6 +62,12 @@ def test_pool_and_dask_give_identical_results(tmp_path):
             == by_key["estimator-observer_realism-ideal_seed-1"])
     doc = json.loads(next((tmp_path / "pool" / "runs").glob("*.json")).read_text())
     assert {"control", "robots", "realism", "delay"} <= set(doc["scenario"])
+    # the ideal points share the arm pair: compiled lockstep batches; sensors: the Python loop
+    from iiobs import native
+
+    compiled = "compiled" if native.load() else "python"
+    engines = {d["key"]: d["timing"]["engine"] for d in inline}
+    assert all(e == ("python" if "typical" in k else compiled) for k, e in engines.items())
 
 
 def test_summary_intervals_over_seeds(tmp_path):
