@@ -413,12 +413,17 @@ def _estimator_kind(estimator) -> int | None:
     return None
 
 
+def realism_supported(realism) -> bool:
+    """Whether the compiled loop runs ``realism`` (a Realism or None): ideal sensors and
+    channels; the plant's errors and friction it runs."""
+    return realism is None or (realism.sensor.is_ideal and realism.channel.is_ideal)
+
+
 def unsupported(tele) -> str | None:
     """Why ``tele`` cannot run in the compiled loop, or None when it can."""
     if not native.load():
         return f"the compiled library is not available ({native.unavailable_reason()})"
-    realism = tele.realism
-    if realism is not None and not (realism.sensor.is_ideal and realism.channel.is_ideal):
+    if not realism_supported(tele.realism):
         return "joint sensors and packet channels of realism run in the Python loop"
     for role, side in (("master", tele.master), ("slave", tele.slave)):
         if _estimator_kind(side.estimator) is None:
@@ -501,18 +506,16 @@ def run_planned(teles, plan, starts, progress: bool = False, label: str = "") ->
 
     K, n = len(teles), teles[0].nv
     maps = [_configuration_map(teles[0].master.robot), _configuration_map(teles[0].slave.robot)]
+    pair = pair_key(teles[0])
     for tele in teles:
         why = unsupported(tele)
         if why is not None:
             raise IiobsError(f"lockstep: {why}")
-        for side, (src, kind) in zip((tele.master, tele.slave), maps):
-            other = _configuration_map(side.robot)
-            if tele.nv != n or not (np.array_equal(other[0], src) and
-                                    np.array_equal(other[1], kind)):
-                raise IiobsError(
-                    f"lockstep: runs must share one arm pair ({teles[0].master.robot.name} / "
-                    f"{teles[0].slave.robot.name}); got {tele.master.robot.name} / "
-                    f"{tele.slave.robot.name}")
+        if pair_key(tele) != pair:
+            raise IiobsError(
+                f"lockstep: runs must share one arm pair ({teles[0].master.robot.name} / "
+                f"{teles[0].slave.robot.name}); got {tele.master.robot.name} / "
+                f"{tele.slave.robot.name}")
     dt = plan.control_dt
     qsrc = (maps[0][0], maps[1][0])
     qkind = (maps[0][1], maps[1][1])
@@ -589,7 +592,6 @@ def run_planned(teles, plan, starts, progress: bool = False, label: str = "") ->
         diverged = None
         t_stop = k * dt
         if code == _ESTIMATOR_FAILED:
-            side = (tele.master, tele.slave)[s]
             p = side_f[r, s, :_NP]
             diverged = f"t = {t_stop:.4f} s: " + failure_message(detail, yprev[r, s], z[r, s], p, dt)
         elif code == _BLOWN_UP:
@@ -608,6 +610,11 @@ def run_planned(teles, plan, starts, progress: bool = False, label: str = "") ->
                                     diverged=diverged,
                                     interrupted=interrupted if code == _RUNNING else None))
     return results
+
+
+def log_bytes(plan, nv: int) -> int:
+    """Bytes of one run's logs in a batch (the log arrays :func:`run_planned` allocates)."""
+    return plan.n_log * 8 * (1 + _NVEC * nv + _NSC + _N3 * 3)
 
 
 def pair_key(tele) -> tuple:

@@ -549,7 +549,7 @@ def run_prepared(runs: list[PreparedRun], progress: bool = False) -> list[Teleop
     """Run ``runs``: those that the compiled loop supports and that share an arm pair and a
     timing in lockstep batches (:func:`iiobs.lockstep.run_planned`), each with the result it
     gets alone; the others one by one. Results in the order of ``runs``."""
-    from .lockstep import pair_key, run_planned, unsupported
+    from .lockstep import log_bytes, pair_key, run_planned, unsupported
 
     results: list[TeleopResult | None] = [None] * len(runs)
     groups: dict[tuple, list[int]] = {}
@@ -560,8 +560,7 @@ def run_prepared(runs: list[PreparedRun], progress: bool = False) -> list[Teleop
             results[i] = run.tele.run(run.plan, run.tele.start(run.plan, **run.initial),
                                       progress, run.label, engine="python")
     for (plan, _), members in groups.items():
-        per_run = plan.n_log * 8 * (16 * runs[members[0]].tele.nv + 30)
-        size = max(1, BATCH_LOG_BYTES // per_run)
+        size = max(1, BATCH_LOG_BYTES // log_bytes(plan, runs[members[0]].tele.nv))
         for first in range(0, len(members), size):
             batch = members[first:first + size]
             starts = [runs[i].tele.start(plan, **runs[i].initial) for i in batch]

@@ -89,6 +89,7 @@ def batches(todo: list[Point], workers: int) -> list[list[Point]]:
     """The points to run, in batches of one arm pair, timing and duration whose sensors and
     channels are ideal (what the compiled lockstep loop runs), spread over ``workers``;
     every other point alone."""
+    from ..lockstep import realism_supported
     from ..scenario import parse_scenario
 
     groups: dict[str, list[Point]] = {}
@@ -96,8 +97,7 @@ def batches(todo: list[Point], workers: int) -> list[list[Point]]:
         task = point.task()
         try:
             sc = parse_scenario(copy.deepcopy(task["scenario"]), task["source"])
-            realism = sc.realism
-            alone = not (realism.sensor.is_ideal and realism.channel.is_ideal)
+            alone = not realism_supported(sc.realism)
         except IiobsError:
             alone = True  # it fails on its own, with its reason
         if alone:
