@@ -6,38 +6,44 @@ Teleoperation with Time-Varying Delays" (equation numbers in docstrings refer to
 """
 
 from .bounds import Bounds, BoundsSearch, cached_bounds, estimate_bounds
-from .controller import GainCheck, PDGains, check_gains, design_damping
-from .delay import (ConstantDelay, DelayChannel, DelayProfile, JitterDelay, SinusoidalDelay,
-                    TraceDelay)
-from .environment import HumanForce, Wall
-from .errors import IiobsError
+from .errors import (ConfigError, DivergedError, EngineError, IiobsError, InputError, LogError,
+                     ModelError)
 from .estimators import (AugmentedIIObserver, FiniteDifference, FrictionCompensated,
                          KinematicKalman, LevantDifferentiator, ModelKalman, TrueVelocity,
                          VelocityEstimator)
 from .friction import FrictionModel
-from .lockstep import simulate_lockstep
 from .realism import Realism, realism_from_table
 from .robot import Robot, bundled_robot_names, load_robot
-from .teleop import Teleoperator, TeleopResult
+from .teleop import (ConstantDelay, DelayChannel, DelayProfile, GainCheck, HumanForce,
+                     JitterDelay, PacketChannel, PDGains, SinusoidalDelay, TeleopResult,
+                     Teleoperator, TraceDelay, Wall, check_gains, design_damping, driver_for,
+                     simulate_batch)
 
 __all__ = [
     "AugmentedIIObserver",
     "Bounds",
     "BoundsSearch",
+    "ConfigError",
     "ConstantDelay",
     "DelayChannel",
     "DelayProfile",
+    "DivergedError",
+    "EngineError",
     "FiniteDifference",
     "FrictionCompensated",
     "FrictionModel",
     "GainCheck",
     "HumanForce",
     "IiobsError",
+    "InputError",
     "JitterDelay",
     "KinematicKalman",
     "LevantDifferentiator",
+    "LogError",
+    "ModelError",
     "ModelKalman",
     "PDGains",
+    "PacketChannel",
     "Realism",
     "Robot",
     "SinusoidalDelay",
@@ -51,10 +57,11 @@ __all__ = [
     "cached_bounds",
     "check_gains",
     "design_damping",
+    "driver_for",
     "estimate_bounds",
     "load_robot",
     "realism_from_table",
-    "simulate_lockstep",
+    "simulate_batch",
 ]
 
 __version__ = "0.1.0"

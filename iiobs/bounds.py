@@ -22,7 +22,7 @@ from scipy.optimize import minimize
 from scipy.stats import qmc
 from threadpoolctl import threadpool_limits
 
-from .errors import IiobsError
+from .errors import ConfigError, IiobsError, ModelError
 from .robot import Robot
 
 
@@ -66,9 +66,9 @@ class Bounds:
         for name in ("lam1", "lam2", "c"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise IiobsError(f"bound {name} must be a positive finite number, got {value!r}")
+                raise ConfigError(f"bound {name} must be a positive finite number, got {value!r}")
         if self.lam1 > self.lam2:
-            raise IiobsError(f"bound lam1 = {self.lam1} exceeds lam2 = {self.lam2}")
+            raise ConfigError(f"bound lam1 = {self.lam1} exceeds lam2 = {self.lam2}")
 
     def as_dict(self) -> dict:
         out = {"lam1": self.lam1, "lam2": self.lam2, "c": self.c}
@@ -325,11 +325,11 @@ def estimate_bounds(
     terminal's stderr.
     """
     if not (isinstance(margin, (int, float)) and 0 <= margin < 1):
-        raise IiobsError(f"margin must be a fraction in [0, 1), got {margin!r}")
+        raise ConfigError(f"margin must be a fraction in [0, 1), got {margin!r}")
     if samples is not None and not (isinstance(samples, int) and samples >= 1):
-        raise IiobsError(f"samples must be a positive integer, got {samples!r}")
+        raise ConfigError(f"samples must be a positive integer, got {samples!r}")
     if budget is not None and not (isinstance(budget, (int, float)) and budget > 0):
-        raise IiobsError(f"the bounds' time budget must be a positive number of seconds, "
+        raise ConfigError(f"the bounds' time budget must be a positive number of seconds, "
                          f"got {budget!r}")
     # a singular M at the reference is said, with its way forward, before any search
     robot.require_dynamics()
@@ -454,7 +454,7 @@ def estimate_bounds(
     show.done(seconds)
     if not lam1 > 1e-10 * max(lam2, 1e-300):
         w, U = np.linalg.eigh(robot.mass_matrix(full(z1)))
-        raise IiobsError(robot.singular_mass_message(full(z1), w[0], U[:, 0]))
+        raise ModelError(robot.singular_mass_message(full(z1), w[0], U[:, 0]))
     search = BoundsSearch(
         lam1_raw=lam1, lam2_raw=lam2, c_raw=c,
         q_lam1=full(z1), q_lam2=full(z2), q_c=full(zc),

@@ -12,7 +12,7 @@ import math
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-from .errors import IiobsError
+from .errors import ModelError
 
 DENSITY = 2700.0  # kg/m^3
 AXES = ("0 0 1", "0 1 0", "0 1 0", "1 0 0")
@@ -25,7 +25,7 @@ def _taper(i: int, n: int, first: float, last: float) -> float:
 def serial_chain_urdf(n: int) -> str:
     """URDF text of an n-link serial arm (n from 1 to 200)."""
     if not (isinstance(n, int) and 1 <= n <= 200):
-        raise IiobsError(f"chain length must be an integer in [1, 200], got {n!r}")
+        raise ModelError(f"chain length must be an integer in [1, 200], got {n!r}")
     robot = ET.Element("robot", name=f"chain_{n}")
     ET.SubElement(robot, "link", name="base")
     parent, offset = "base", 0.0

@@ -13,7 +13,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .errors import IiobsError
+from .errors import ConfigError, IiobsError, LogError
 from .estimators import KINDS
 from .schema import json_default
 
@@ -75,7 +75,7 @@ class _Parser(argparse.ArgumentParser):
 
 def _require_positive(option: str, value: float | None, unit: str) -> None:
     if value is not None and not value > 0:
-        raise IiobsError(f"{option} must be a positive number of {unit}, got {value}")
+        raise ConfigError(f"{option} must be a positive number of {unit}, got {value}")
 
 
 @contextlib.contextmanager
@@ -194,7 +194,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     from .sweep import load_sweep, run_sweep, write_summary
 
     if args.workers is not None and args.workers < 1:
-        raise IiobsError(f"--workers must be >= 1, got {args.workers}")
+        raise ConfigError(f"--workers must be >= 1, got {args.workers}")
     out = _output_dir(args.out)
     sweep = load_sweep(args.sweep)
     results = run_sweep(sweep, out, workers=args.workers, dask=args.dask)
@@ -235,11 +235,14 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     found, source = tune_on_run(scenario, names, seed=seed, duration=args.duration,
                                 progress=True)
     doc = tuned_document(found, source)
+    seeds = source["seeds"]
     lines = [f"Tuned on {source['scenario']} ({source['master']} / {source['slave']}), realism "
-             f"{source['realism']}, seed {seed}: each candidate setting a {source['duration']:g} s "
-             "closed-loop run with that estimator; RMS velocity error of the master's estimate "
-             "over joints after 0.5 s.", "",
-             "| estimator | knobs | training RMS (rad/s) | evaluations |", "|---|---|---|---|"]
+             f"{source['realism']}, seed{'s' if len(seeds) > 1 else ''} "
+             f"{', '.join(map(str, seeds))}: each candidate setting a {source['duration']:g} s "
+             "closed-loop run with that estimator per seed, scored by the worst of their RMS "
+             "velocity errors of the master's estimate over joints after 0.5 s.", "",
+             "| estimator | knobs | worst training RMS (rad/s) | evaluations |",
+             "|---|---|---|---|"]
     lines += [f"| {n} | {_knobs(t.knobs)} | {t.rms:.4g} | {t.evaluations} |"
               for n, t in found.items()]
     skipped = [n for n in names if n not in tunable(names)]
@@ -255,7 +258,7 @@ def _log_setup(args: argparse.Namespace):
     from .logs import check_width, load_log
 
     if not args.robot:
-        raise IiobsError("a log needs --robot (the URDF or name of the logged arm)")
+        raise ConfigError("a log needs --robot (the URDF or name of the logged arm)")
     log = load_log(args.log, time=args.time, q=args.q, tau=args.tau, velocity=args.velocity,
                    skip_bad=args.skip_bad, side=args.side)
     robot = _load(args, args.robot)
@@ -332,7 +335,7 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
         note = f"knobs tuned on t < {args.train_until:g} s, scored on t >= {args.train_until:g} s"
     mask = traj.t >= start
     if not mask.any():
-        raise IiobsError(f"{log.source}: no samples to score after t = {start:g} s")
+        raise LogError(f"{log.source}: no samples to score after t = {start:g} s")
     rows, estimates = evaluate(traj, robot, names, knobs, observer, refs, mask, friction,
                                offset, progress=True)
     header = [_log_summary(log, robot, traj, n_stale, args, refs),
@@ -353,9 +356,9 @@ def _cmd_identify(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     if out.is_dir() or out.suffix.lower() != ".urdf":
-        raise IiobsError(f"--out {out}: give the path of the URDF file to write (NAME.urdf)")
+        raise ConfigError(f"--out {out}: give the path of the URDF file to write (NAME.urdf)")
     if not out.resolve().parent.is_dir():
-        raise IiobsError(f"--out {out}: folder {out.resolve().parent} does not exist")
+        raise ConfigError(f"--out {out}: folder {out.resolve().parent} does not exist")
     _output_dir(str(out.resolve().parent))
     friction_path = out.with_suffix(".friction.json")
     log = load_log(args.log, time=args.time, q=args.q, tau=args.tau, velocity=args.velocity,
@@ -424,14 +427,14 @@ def _output_dir(path: str) -> Path:
     nothing behind)."""
     out = Path(path)
     if out.exists() and not out.is_dir():
-        raise IiobsError(f"--out {out}: exists and is not a folder")
+        raise ConfigError(f"--out {out}: exists and is not a folder")
     existing = out
     while not existing.exists() and existing != existing.parent:
         existing = existing.parent
     if not existing.is_dir():
-        raise IiobsError(f"--out {out}: {existing} is a file, not a folder")
+        raise ConfigError(f"--out {out}: {existing} is a file, not a folder")
     if not os.access(existing, os.W_OK | os.X_OK):
-        raise IiobsError(f"--out {out}: cannot write in {existing} (permission denied)")
+        raise ConfigError(f"--out {out}: cannot write in {existing} (permission denied)")
     return out
 
 

@@ -15,7 +15,7 @@ import json
 import sys
 from pathlib import Path
 
-from .errors import IiobsError
+from .errors import ConfigError
 from .scenario import FEEDBACKS, arm_scenario, resolve, scenario_data
 from .sweep.grid import Point
 from .sweep.runner import simulate_points, write_result
@@ -34,10 +34,10 @@ def parse_pairs(sources: list[str], pairs: list[str]) -> list[tuple[str, str | N
     for pair in pairs:
         master, sep, slave = pair.partition("=")
         if not sep or not master or not slave:
-            raise IiobsError(f"--slave-of takes MASTER=SLAVE, got {pair!r}")
+            raise ConfigError(f"--slave-of takes MASTER=SLAVE, got {pair!r}")
         entries.append((master, slave))
     if not entries:
-        raise IiobsError("compare needs at least one robot")
+        raise ConfigError("compare needs at least one robot")
     return entries
 
 
@@ -117,8 +117,8 @@ def compare(entries: list[tuple[str, str | None]], out: str | Path, duration: fl
     (and realism.md when presets other than ideal ran), tuned.json and figures to ``out``.
 
     No estimator runs at an arbitrary setting: its knobs come from ``tuned`` (a file of
-    ``iiobs tune``, refused if it was tuned on this seed) or, by default, from tuning on a
-    training run of the same arm and preset with the next seed (``tune = False``: the
+    ``iiobs tune``, refused if it was tuned on this seed) or, by default, from tuning on
+    training runs of the same arm and preset with the next seeds (``tune = False``: the
     registry's defaults, for tests of the machinery). Every setup is resolved before the first
     run, so bad input stops it before any simulation.
     """
@@ -155,7 +155,7 @@ def compare(entries: list[tuple[str, str | None]], out: str | Path, duration: fl
             sc.knobs = {n: t.knobs for n, t in found.items()}
             knobs.setdefault(label, {})[preset] = tuned_document(found, source)
         # each run is a sweep point (robot x realism x estimator), its result kept in runs/;
-        # the estimators the compiled loop runs go through it in one lockstep batch
+        # an arm's estimators run in one call of the engine
         points = [Point({"robot": label, "realism": preset, "estimator": fb},
                         scenario_data(sc), sc.source, fb, duration) for fb in estimators]
         if progress:
@@ -165,7 +165,7 @@ def compare(entries: list[tuple[str, str | None]], out: str | Path, duration: fl
         for fb, (result, run) in zip(estimators, done):
             write_result(out, result)
             if run is None:
-                raise IiobsError(f"{label} under {preset} with {fb}: {result['reason']}")
+                raise ConfigError(f"{label} under {preset} with {fb}: {result['reason']}")
             runs[fb] = run
             rows.append(_row(label, run, sc["control"]["rate_hz"]))
         per_preset.setdefault(preset, {})[label] = runs

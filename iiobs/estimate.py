@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import IiobsError
+from .errors import ConfigError
 from .estimators import KINDS, build
 from .estimators.tuning import Trajectory, errors, local_polynomial_derivative, replay, tune
 from .friction import FrictionModel
@@ -30,7 +30,7 @@ def trajectory(log: LogData, stale: str = "drop") -> tuple[Trajectory, int]:
     them. A simulated run's log is replayed as its estimator saw it (its own intervals, stale
     samples kept). Returns (trajectory, number of stale samples)."""
     if stale not in ("drop", "keep"):
-        raise IiobsError(f"--stale must be 'drop' or 'keep', got {stale!r}")
+        raise ConfigError(f"--stale must be 'drop' or 'keep', got {stale!r}")
     n_stale = int(np.sum(np.all(np.diff(log.q, axis=0) == 0, axis=1)))
     dq = log.dq if log.dq is not None else np.full_like(log.q, np.nan)
     if log.dt is not None:

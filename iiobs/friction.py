@@ -14,25 +14,13 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
-from numba import njit
 
-from .errors import IiobsError
+from .errors import ConfigError
 from .schema import read_json_object
-
-
-# Compiled because the plant calls it at every integrator stage (4.7 us in numpy, well under
-# 1 us here). Lazy, so that read-only views (an estimator's xh) get their own specialisation.
-@njit(cache=True)
-def _torque(v, viscous, coulomb, stiction, stribeck_velocity, smoothing_velocity):
-    out = np.empty(v.shape[0])
-    for j in range(v.shape[0]):
-        x = v[j] / stribeck_velocity
-        level = coulomb[j] + stiction[j] * math.exp(-x * x)
-        out[j] = -(viscous[j] * v[j] + level * math.tanh(v[j] / smoothing_velocity))
-    return out
 
 
 def _per_joint(name: str, value, nv: int, who: str) -> np.ndarray:
@@ -40,10 +28,10 @@ def _per_joint(name: str, value, nv: int, who: str) -> np.ndarray:
     if arr.ndim == 0:
         arr = np.full(nv, float(arr))
     if arr.shape != (nv,):
-        raise IiobsError(f"{who}: friction {name} has {arr.size} entries, the robot has "
+        raise ConfigError(f"{who}: friction {name} has {arr.size} entries, the robot has "
                          f"{nv} joints")
     if not (np.all(np.isfinite(arr)) and np.all(arr >= 0)):
-        raise IiobsError(f"{who}: friction {name} must be >= 0, got {arr.tolist()}")
+        raise ConfigError(f"{who}: friction {name} must be >= 0, got {arr.tolist()}")
     return arr
 
 
@@ -65,7 +53,7 @@ class FrictionModel:
         for name, v in (("stribeck_velocity", stribeck_velocity),
                         ("smoothing_velocity", smoothing_velocity)):
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise IiobsError(f"{who}: friction {name} must be a number > 0 (rad/s), got {v!r}")
+                raise ConfigError(f"{who}: friction {name} must be a number > 0 (rad/s), got {v!r}")
         return cls(*(np.ascontiguousarray(_per_joint(name, value, nv, who)) for name, value in
                      (("viscous", viscous), ("coulomb", coulomb), ("stiction", stiction))),
                    float(stribeck_velocity), float(smoothing_velocity))
@@ -78,10 +66,25 @@ class FrictionModel:
     def is_zero(self) -> bool:
         return not (self.viscous.any() or self.coulomb.any() or self.stiction.any())
 
+    @cached_property
+    def native(self):
+        """The engine's friction component with these coefficients (the plant's and the
+        estimators' friction)."""
+        from .native import Native
+
+        model = Native("friction", self.nv)
+        model.set(viscous=self.viscous, coulomb=self.coulomb, stiction=self.stiction,
+                  stribeck_velocity=self.stribeck_velocity,
+                  smoothing_velocity=self.smoothing_velocity)
+        return model
+
     def torque(self, v: np.ndarray) -> np.ndarray:
         """tau_f(v) (N m), opposing the joint velocities ``v`` (rad/s)."""
-        return _torque(np.ascontiguousarray(v, dtype=float), self.viscous, self.coulomb,
-                       self.stiction, self.stribeck_velocity, self.smoothing_velocity)
+        v = np.ascontiguousarray(v, dtype=float)
+        out = np.empty(self.nv)
+        model = self.native
+        model.lib.friction_torque(model.ptr, v.ctypes.data, out.ctypes.data)
+        return out
 
     def scaled(self, factor: np.ndarray) -> "FrictionModel":
         """Each joint's coefficients times ``factor[j]`` (e.g. M_jj, to give friction as a rate)."""
@@ -107,8 +110,8 @@ def load_friction(path, nv: int) -> tuple[FrictionModel, np.ndarray]:
     known = {"viscous", "coulomb", "stiction", "stribeck_velocity", "smoothing_velocity", "offset"}
     unknown = sorted(set(doc) - known)
     if unknown:
-        raise IiobsError(f"{path}: unknown key '{unknown[0]}' (allowed: {', '.join(sorted(known))})")
+        raise ConfigError(f"{path}: unknown key '{unknown[0]}' (allowed: {', '.join(sorted(known))})")
     offset = np.asarray(doc.pop("offset", np.zeros(nv)), float)
     if offset.shape != (nv,) or not np.all(np.isfinite(offset)):
-        raise IiobsError(f"{path}: offset must be {nv} finite numbers")
+        raise ConfigError(f"{path}: offset must be {nv} finite numbers")
     return FrictionModel.create(nv, who=str(path), **doc), offset

@@ -26,7 +26,7 @@ import numpy as np
 import pinocchio as pin
 from scipy import optimize
 
-from .errors import IiobsError
+from .errors import ConfigError, LogError, ModelError
 from .estimators.tuning import Trajectory, local_polynomial_derivative
 from .friction import FrictionModel
 from .robot import Robot
@@ -76,7 +76,7 @@ def to_log_cholesky(pi: np.ndarray) -> np.ndarray:
     try:
         L = np.linalg.cholesky(J)
     except np.linalg.LinAlgError:
-        raise IiobsError("a body of the URDF is not physically consistent (its pseudo-inertia "
+        raise ModelError("a body of the URDF is not physically consistent (its pseudo-inertia "
                          "is not positive definite)") from None
     theta = L[_TRIL].copy()
     theta[_DIAG] = np.log(theta[_DIAG])
@@ -141,13 +141,13 @@ def identify(robot: Robot, traj: Trajectory, holdout: float = 0.3,
     and measured torques; stale samples already removed), fitting on the first 1 - holdout of
     the samples and reporting the torque RMS per joint on the rest, before and after."""
     if not 0 < holdout < 1:
-        raise IiobsError(f"--holdout must be a fraction in (0, 1), got {holdout}")
+        raise ConfigError(f"--holdout must be a fraction in (0, 1), got {holdout}")
     if not (math.isfinite(regularization) and regularization >= 0):
-        raise IiobsError(f"--regularization must be >= 0, got {regularization}")
+        raise ConfigError(f"--regularization must be >= 0, got {regularization}")
     n, nv = traj.t.size, robot.nv
     half = half_window(traj)
     if n < 4 * half + 10:
-        raise IiobsError(f"{traj.source}: {n} samples are too few to identify from (the "
+        raise LogError(f"{traj.source}: {n} samples are too few to identify from (the "
                          f"derivatives need +-{half} samples)")
     if progress:
         print(f"regressors for {n} samples...", file=sys.stderr, flush=True)
@@ -238,7 +238,7 @@ def _replace_inertial(text: str, link: str, pi: np.ndarray, source: Path) -> str
     pattern = re.compile(r'(<link\b[^>]*\bname\s*=\s*"' + re.escape(link) + r'"[^>]*?)(/?)>')
     match = pattern.search(text)
     if match is None:
-        raise IiobsError(f"{source}: no <link name=\"{link}\"> to write the identified inertia to")
+        raise ModelError(f"{source}: no <link name=\"{link}\"> to write the identified inertia to")
     start = match.end()
     line_start = text.rfind("\n", 0, match.start()) + 1
     indent = re.match(r"\s*", text[line_start:match.start()]).group(0) + "  "
@@ -270,7 +270,7 @@ def write_urdf(result: Identified, out: Path) -> list[str]:
     for j in range(1, model.njoints):
         joint = model.names[j]
         if joint not in children:
-            raise IiobsError(f"{source}: joint '{joint}' has no <child link> in the file")
+            raise ModelError(f"{source}: joint '{joint}' has no <child link> in the file")
         link = children[joint]
         text = _replace_inertial(text, link, result.pi[j - 1], source)
         for f in model.frames:
@@ -297,7 +297,7 @@ def _child_links(text: str, source: Path) -> dict[str, str]:
     try:
         root = ET.fromstring(text)
     except ET.ParseError as exc:
-        raise IiobsError(f"{source}: malformed XML ({exc})") from None
+        raise ModelError(f"{source}: malformed XML ({exc})") from None
     out = {}
     for joint in root.iter("joint"):
         child = joint.find("child")

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import IiobsError
+from .errors import LogError
 
 
 @dataclass(frozen=True)
@@ -41,7 +41,7 @@ def _columns(header: list[str], pattern: str, option: str, path: Path, required:
     names = [h for h in header if fnmatch.fnmatchcase(h, pattern)]
     if not names:
         if required:
-            raise IiobsError(f"{path}: no column matches {option} '{pattern}' (columns: "
+            raise LogError(f"{path}: no column matches {option} '{pattern}' (columns: "
                              f"{', '.join(header)})")
         return []
     return [header.index(n) for n in sorted(names, key=_natural)]
@@ -53,19 +53,19 @@ def _read_csv(path: Path, time: str, q: str, tau: str, velocity: str,
         rows = list(csv.reader(fh))
     rows = [r for r in rows if r and not r[0].lstrip().startswith("#")]
     if not rows:
-        raise IiobsError(f"{path}: empty file")
+        raise LogError(f"{path}: empty file")
     header = [h.strip() for h in rows[0]]
     cols = {"t": _columns(header, time, "--time", path, True),
             "q": _columns(header, q, "--q", path, True),
             "tau": _columns(header, tau, "--tau", path, True),
             "dq": _columns(header, velocity, "--velocity", path, False)}
     if len(cols["t"]) != 1:
-        raise IiobsError(f"{path}: --time '{time}' matches {len(cols['t'])} columns, needs one")
+        raise LogError(f"{path}: --time '{time}' matches {len(cols['t'])} columns, needs one")
     used = sorted({i for c in cols.values() for i in c})
     values, skipped = [], 0
     for line, row in enumerate(rows[1:], start=2):
         if len(row) != len(header):
-            raise IiobsError(f"{path}: row {line} has {len(row)} fields, the header {len(header)}")
+            raise LogError(f"{path}: row {line} has {len(row)} fields, the header {len(header)}")
         numbers = np.full(len(header), np.nan)
         try:
             numbers[used] = [float(row[i]) for i in used]
@@ -75,11 +75,11 @@ def _read_csv(path: Path, time: str, q: str, tau: str, velocity: str,
             if skip_bad:
                 skipped += 1
                 continue
-            raise IiobsError(f"{path}: row {line} has a value that is not a finite number "
+            raise LogError(f"{path}: row {line} has a value that is not a finite number "
                              "(--skip-bad skips such rows)")
         values.append(numbers)
     if not values:
-        raise IiobsError(f"{path}: no data rows")
+        raise LogError(f"{path}: no data rows")
     table = np.array(values)
     data = {k: table[:, c] for k, c in cols.items() if c}
     data["t"] = data["t"][:, 0]
@@ -101,22 +101,22 @@ def _read_npz(path: Path, skip_bad: bool, side: str) -> tuple[dict, int]:
                 data = {k: np.asarray(npz[k], float) for k in npz.files
                         if k in ("t", "q", "tau", "dq")}
     except (OSError, ValueError, KeyError) as exc:
-        raise IiobsError(f"{path}: not an NPZ log ({exc})") from None
+        raise LogError(f"{path}: not an NPZ log ({exc})") from None
     for key in ("t", "q", "tau"):
         if key not in data:
-            raise IiobsError(f"{path}: no array '{key}' (a log needs t, q, tau; dq optional)")
+            raise LogError(f"{path}: no array '{key}' (a log needs t, q, tau; dq optional)")
     n = data["t"].size
     if data["t"].ndim != 1 or n == 0:
-        raise IiobsError(f"{path}: 't' must be a non-empty 1-D array")
+        raise LogError(f"{path}: 't' must be a non-empty 1-D array")
     for key in ("q", "tau", "dq"):
         if key in data and (data[key].ndim != 2 or data[key].shape[0] != n):
-            raise IiobsError(f"{path}: '{key}' must be {n} rows (one per time stamp), got shape "
+            raise LogError(f"{path}: '{key}' must be {n} rows (one per time stamp), got shape "
                              f"{data[key].shape}")
     finite = np.all([np.all(np.isfinite(v.reshape(n, -1)), axis=1) for k, v in data.items()
                      if k != "dt"], axis=0)
     skipped = int((~finite).sum())
     if skipped and not skip_bad:
-        raise IiobsError(f"{path}: row {int(np.flatnonzero(~finite)[0])} has a value that is "
+        raise LogError(f"{path}: row {int(np.flatnonzero(~finite)[0])} has a value that is "
                          "not finite (--skip-bad skips such rows)")
     return {k: v[finite] for k, v in data.items()}, skipped
 
@@ -129,9 +129,9 @@ def load_log(path: str | Path, time: str = "t", q: str = "q*", tau: str = "tau*"
     number, or skipped with ``skip_bad``; time must increase."""
     path = Path(path)
     if not path.is_file():
-        raise IiobsError(f"{path}: no such log file")
+        raise LogError(f"{path}: no such log file")
     if path.stat().st_size == 0:
-        raise IiobsError(f"{path}: empty file")
+        raise LogError(f"{path}: empty file")
     if path.suffix.lower() == ".npz":
         data, skipped = _read_npz(path, skip_bad, side)
         first_row = 0
@@ -139,19 +139,19 @@ def load_log(path: str | Path, time: str = "t", q: str = "q*", tau: str = "tau*"
         data, skipped = _read_csv(path, time, q, tau, velocity, skip_bad)
         first_row = 2
     if data["q"].shape[1] != data["tau"].shape[1]:
-        raise IiobsError(f"{path}: {data['q'].shape[1]} position columns but "
+        raise LogError(f"{path}: {data['q'].shape[1]} position columns but "
                          f"{data['tau'].shape[1]} torque columns")
     if "dq" in data and data["dq"].shape[1] != data["q"].shape[1]:
-        raise IiobsError(f"{path}: {data['dq'].shape[1]} velocity columns but "
+        raise LogError(f"{path}: {data['dq'].shape[1]} velocity columns but "
                          f"{data['q'].shape[1]} position columns")
     back = np.flatnonzero(np.diff(data["t"]) <= 0)
     if back.size:
-        raise IiobsError(f"{path}: time does not increase at row {int(back[0]) + 1 + first_row}")
+        raise LogError(f"{path}: time does not increase at row {int(back[0]) + 1 + first_row}")
     return LogData(data["t"], data["q"], data["tau"], data.get("dq"), str(path), skipped,
                    data.get("dt"))
 
 
 def check_width(log: LogData, robot) -> None:
     if log.nv != robot.nv:
-        raise IiobsError(f"{log.source}: q has {log.nv} columns, {robot.name} has nv = "
+        raise LogError(f"{log.source}: q has {log.nv} columns, {robot.name} has nv = "
                          f"{robot.nv}")

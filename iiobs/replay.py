@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .errors import IiobsError
+from .errors import ConfigError
 from .robot import Robot
 
 #: m of arrow per N of human force
@@ -59,7 +59,7 @@ def visual_model(robot: Robot, shapes: bool = False, package_dirs=()) -> tuple[p
                                                  pin.GeometryType.VISUAL, package_dirs=dirs)
             except (ValueError, RuntimeError, OSError) as exc:
                 reason = " ".join(str(exc).split())
-                raise IiobsError(f"{robot.urdf}: a visual mesh cannot be found ({reason[:200]}); "
+                raise ConfigError(f"{robot.urdf}: a visual mesh cannot be found ({reason[:200]}); "
                                  "give its package folder with --package-dir, or use --shapes "
                                  "for shapes from the kinematic tree") from None
             return geom, "meshes"
@@ -136,18 +136,18 @@ def _reach(robot: Robot) -> float:
 def find_log(run_dir: Path, feedback: str | None) -> tuple[str, Path]:
     """The run's log to replay: ``feedback``'s, else the observer's, else any."""
     if not run_dir.is_dir():
-        raise IiobsError(f"{run_dir}: no such run folder")
+        raise ConfigError(f"{run_dir}: no such run folder")
     if not (run_dir / "scenario.json").is_file():
-        raise IiobsError(f"{run_dir}: no scenario.json: not a folder written by `iiobs run` "
+        raise ConfigError(f"{run_dir}: no scenario.json: not a folder written by `iiobs run` "
                          "(run it again with this version)")
     logs = sorted(p.stem for p in run_dir.glob("*.npz"))
     if feedback is not None:
         if feedback not in logs:
-            raise IiobsError(f"{run_dir}: no {feedback}.npz (runs there: "
+            raise ConfigError(f"{run_dir}: no {feedback}.npz (runs there: "
                              f"{', '.join(logs) or 'none'})")
         return feedback, run_dir / f"{feedback}.npz"
     if not logs:
-        raise IiobsError(f"{run_dir}: no run logs (*.npz of `iiobs run`)")
+        raise ConfigError(f"{run_dir}: no run logs (*.npz of `iiobs run`)")
     name = "observer" if "observer" in logs else logs[0]
     return name, run_dir / f"{name}.npz"
 
@@ -167,25 +167,25 @@ def write_replay(run_dir: str | Path, out: str | Path | None = None, feedback: s
     run_dir = Path(run_dir)
     out = run_dir / "replay.html" if out is None else Path(out)
     if not (fps > 0 and budget_mb > 0):
-        raise IiobsError(f"fps and the size budget must be positive, got {fps}, {budget_mb}")
+        raise ConfigError(f"fps and the size budget must be positive, got {fps}, {budget_mb}")
     name, log_path = find_log(run_dir, feedback)
     try:
         scenario = parse_scenario(json.loads((run_dir / "scenario.json").read_text()),
                                   str(run_dir / "scenario.json"))
     except ValueError as exc:
-        raise IiobsError(f"{run_dir / 'scenario.json'}: not JSON ({exc})") from None
+        raise ConfigError(f"{run_dir / 'scenario.json'}: not JSON ({exc})") from None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         setup = resolve(scenario)
     log = dict(np.load(log_path))
     for key in ("t", "q_master", "q_slave"):
         if key not in log:
-            raise IiobsError(f"{log_path}: no '{key}' series (not a log of `iiobs run`)")
+            raise ConfigError(f"{log_path}: no '{key}' series (not a log of `iiobs run`)")
     geoms = {role: visual_model(robot, shapes, package_dirs)
              for role, robot in (("master", setup.master), ("slave", setup.slave))}
     t = log["t"]
     if not 0 <= start < t[-1]:
-        raise IiobsError(f"--from {start:g} s is outside the run (0 to {t[-1]:g} s)")
+        raise ConfigError(f"--from {start:g} s is outside the run (0 to {t[-1]:g} s)")
     log = {k: v[t >= start] if v.shape[:1] == t.shape else v for k, v in log.items()}
     t = log["t"]
     log_rate = 1.0 / np.median(np.diff(t)) if t.size > 1 else fps
@@ -197,13 +197,13 @@ def write_replay(run_dir: str | Path, out: str | Path | None = None, feedback: s
             break
         rate = max(1.0, rate * 0.9 * budget_mb / size)
     if size > budget_mb:
-        raise IiobsError(f"the replay takes {size:.1f} MB even at 1 frame/s (the meshes of "
+        raise ConfigError(f"the replay takes {size:.1f} MB even at 1 frame/s (the meshes of "
                          f"both robots), over the {budget_mb:g} MB budget: raise --budget-mb "
                          "or use --shapes")
     try:
         out.write_text(html)
     except OSError as exc:
-        raise IiobsError(f"{out}: cannot write ({exc.strerror or exc})") from None
+        raise ConfigError(f"{out}: cannot write ({exc.strerror or exc})") from None
     return ReplayInfo(out, time.perf_counter() - began, len(_frame_indices(t, rate)), rate, size,
                       geoms["master"][1], name)
 
@@ -342,7 +342,7 @@ def screenshot(page: str | Path, png: str | Path, width: int = 1200, height: int
 
     browser = shutil.which("chromium") or shutil.which("chromium-browser")
     if browser is None:
-        raise IiobsError("no chromium on PATH (Debian: apt-get install chromium)")
+        raise ConfigError("no chromium on PATH (Debian: apt-get install chromium)")
     png = Path(png).resolve()
     cmd = [browser, "--headless", "--no-sandbox", "--use-gl=swiftshader",
            "--enable-unsafe-swiftshader", "--hide-scrollbars", f"--window-size={width},{height}",
@@ -350,5 +350,5 @@ def screenshot(page: str | Path, png: str | Path, width: int = 1200, height: int
            Path(page).resolve().as_uri()]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     if done.returncode != 0 or not png.is_file():
-        raise IiobsError(f"chromium could not render {page}: {done.stderr.strip()[-200:]}")
+        raise ConfigError(f"chromium could not render {page}: {done.stderr.strip()[-200:]}")
     return png

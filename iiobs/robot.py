@@ -18,7 +18,7 @@ from typing import Sequence
 import numpy as np
 import pinocchio as pin
 
-from .errors import IiobsError
+from .errors import ModelError
 from .urdf import UrdfText, build_model, read_urdf
 
 #: URDF files shipped with iiobs (the paper's arm, generated chains), by stem name: the
@@ -61,11 +61,11 @@ def _erd_source(name: str, loader) -> _Source:
     from example_robot_data.utils import getModelPath
 
     if not loader.urdf_filename:
-        raise IiobsError(f"example-robot-data robot '{name}' has no URDF (only SDF)")
+        raise ModelError(f"example-robot-data robot '{name}' has no URDF (only SDF)")
     rel = os.path.join(loader.path, loader.urdf_subpath, loader.urdf_filename)
     root = Path(getModelPath(rel))
     if getattr(loader, "free_flyer", False):
-        raise IiobsError(
+        raise ModelError(
             f"example-robot-data robot '{name}' has a floating base (its loader adds a "
             f"free-flyer root joint); iiobs needs a fixed base: give its URDF file "
             f"({(root / rel).resolve()}) to have its root link bolted to the world, with "
@@ -91,7 +91,7 @@ def _resolve(source: str | os.PathLike) -> _Source:
         return _Source(name=path.stem, urdf=path, label=str(path))
     looks_like_path = path.suffix.lower() in (".urdf", ".xml") or os.sep in text
     if looks_like_path:
-        raise IiobsError(f"{text}: no such URDF file")
+        raise ModelError(f"{text}: no such URDF file")
     if text in bundled_robot_names():
         return _Source(name=text, urdf=BUNDLED_ROBOTS_DIR / f"{text}.urdf", label=text)
     loaders = _erd_loaders()
@@ -100,7 +100,7 @@ def _resolve(source: str | os.PathLike) -> _Source:
     known = bundled_robot_names() + sorted(loaders)
     close = difflib.get_close_matches(text, known, n=5, cutoff=0.5)
     hint = f"; did you mean {', '.join(close)}?" if close else ""
-    raise IiobsError(
+    raise ModelError(
         f"unknown robot '{text}': not a URDF file, not a bundled robot "
         f"({', '.join(bundled_robot_names())}) and not an example-robot-data name{hint}"
     )
@@ -138,7 +138,7 @@ def find_frame(model: pin.Model, name: str, label: str) -> int:
     close = difflib.get_close_matches(name, names, n=4, cutoff=0.4)
     hint = f"; did you mean {', '.join(close)}?" if close else ""
     listing = ", ".join(names[:40]) + (f" and {len(names) - 40} more" if len(names) > 40 else "")
-    raise IiobsError(f"{label}: unknown frame '{name}'{hint} (frames: {listing})")
+    raise ModelError(f"{label}: unknown frame '{name}'{hint} (frames: {listing})")
 
 
 def tips(model: pin.Model) -> list[int]:
@@ -152,7 +152,7 @@ def chain_joints(model: pin.Model, spec: str, label: str) -> tuple[list[str], st
     world) to frame TIP, to be locked, and the TIP frame's name."""
     root_name, _, tip_name = spec.rpartition(":")
     if not tip_name:
-        raise IiobsError(f"{label}: --chain takes ROOT:TIP (link names), got {spec!r}")
+        raise ModelError(f"{label}: --chain takes ROOT:TIP (link names), got {spec!r}")
     tip = model.frames[find_frame(model, tip_name, label)].parentJoint
     path = []
     j = tip
@@ -162,10 +162,10 @@ def chain_joints(model: pin.Model, spec: str, label: str) -> tuple[list[str], st
     if root_name:
         root = model.frames[find_frame(model, root_name, label)].parentJoint
         if root != 0 and root not in path:
-            raise IiobsError(f"{label}: --chain {spec}: '{tip_name}' is not below '{root_name}'")
+            raise ModelError(f"{label}: --chain {spec}: '{tip_name}' is not below '{root_name}'")
         path = path[: path.index(root)] if root in path else path
     if not path:
-        raise IiobsError(f"{label}: --chain {spec}: no joint between '{root_name}' and "
+        raise ModelError(f"{label}: --chain {spec}: no joint between '{root_name}' and "
                          f"'{tip_name}'")
     return [model.names[j] for j in range(1, model.njoints) if j not in path], tip_name
 
@@ -177,7 +177,7 @@ def _lock(model: pin.Model, q_ref: np.ndarray, names: Sequence[str], label: str)
             movable = [model.names[j] for j in range(1, model.njoints)]
             close = difflib.get_close_matches(name, movable, n=3, cutoff=0.4)
             hint = f" (did you mean {', '.join(close)}?)" if close else ""
-            raise IiobsError(
+            raise ModelError(
                 f"{label}: cannot lock joint '{name}': no such joint{hint}; "
                 f"joints: {', '.join(movable)}"
             )
@@ -217,7 +217,7 @@ class Robot:
         for j in range(1, model.njoints):
             jm = model.joints[j]
             if jm.nv != 1 or jm.nq not in (1, 2):
-                raise IiobsError(_multi_dof_message(urdf, model.names[j], jm))
+                raise ModelError(_multi_dof_message(urdf, model.names[j], jm))
             (plain_q if jm.nq == 1 else cs_q).append(jm.idx_q)
             (plain_v if jm.nq == 1 else cs_v).append(jm.idx_v)
         self._plain_q, self._plain_v = np.array(plain_q, int), np.array(plain_v, int)
@@ -266,7 +266,7 @@ class Robot:
         arr = np.asarray(value, dtype=float)
         size = self.nv if size is None else size
         if arr.shape != (size,):
-            raise IiobsError(
+            raise ModelError(
                 f"{self.name}: {name} must have shape ({size},), got {arr.shape}"
             )
         return arr
@@ -344,7 +344,7 @@ class Robot:
         eigval, eigvec = np.linalg.eigh(self.mass_matrix(q))
         if eigval[0] > 1e-10 * max(eigval[-1], 1e-300):
             return
-        raise IiobsError(self.singular_mass_message(q, eigval[0], eigvec[:, 0]))
+        raise ModelError(self.singular_mass_message(q, eigval[0], eigvec[:, 0]))
 
     def singular_mass_message(self, q, smallest: float, direction: np.ndarray) -> str:
         """Why M(q) has eigenvalue ``smallest`` along ``direction``, and the way forward."""
@@ -396,7 +396,7 @@ def _armature(value, model: pin.Model, label: str) -> np.ndarray:
     if arr.size == 1:
         arr = np.full(model.nv, float(arr[0]))
     if arr.shape != (model.nv,) or not np.all(np.isfinite(arr) & (arr >= 0)):
-        raise IiobsError(f"{label}: armature must be one number or {model.nv} numbers (one per "
+        raise ModelError(f"{label}: armature must be one number or {model.nv} numbers (one per "
                          f"joint, kg m^2), each >= 0, got {np.asarray(value).tolist()}")
     return arr
 
@@ -438,13 +438,13 @@ def load_robot(
                       + ": locked at the reference position (iiobs's dynamics have no mimic "
                       "constraint)", stacklevel=2)
     if model.nv == 0:
-        raise IiobsError(f"{src.label}: no movable joints (nothing to observe)")
+        raise ModelError(f"{src.label}: no movable joints (nothing to observe)")
     if armature is not None:
         model.armature = model.armature + _armature(armature, model, src.label)
     if gravity is not None:
         g = np.asarray(gravity, float)
         if g.shape != (3,):
-            raise IiobsError(f"gravity must be a 3-vector, got shape {g.shape}")
+            raise ModelError(f"gravity must be a 3-vector, got shape {g.shape}")
         model.gravity.linear = g
     robot = Robot(model, src.name, src.urdf, q_ref, frame)
     if tree and frame is None and len(tips(model)) > 1:

@@ -18,17 +18,16 @@ from typing import Any
 import numpy as np
 
 from .bounds import Bounds, cached_bounds
-from .controller import PDGains, design_damping
-from .delay import ConstantDelay, DelayProfile, JitterDelay, SinusoidalDelay, TraceDelay
-from .environment import HumanForce, Wall
-from .errors import IiobsError
+from .errors import ConfigError, IiobsError
 from .estimators import KINDS, build, check_knobs
 from .metrics import run_metrics
 from .realism import Realism, realism_from_table, realize, resolve_friction
 from .robot import Robot, load_robot
 from .schema import (BOOL, OPT_STR, POS, REQUIRED, STR, VEC3, is_num, nonneg_num_or_vec,
                      num_or, num_vec_or, read_toml, section, vec_or)
-from .teleop import Teleoperator, TeleopResult, require_same_nv
+from .teleop import (ConstantDelay, DelayProfile, HumanForce, JitterDelay, PDGains, RunPlan,
+                     SinusoidalDelay, Teleoperator, TeleopResult, TraceDelay, Wall,
+                     design_damping, require_same_nv)
 
 SCENARIO_DIR = Path(str(resources.files("iiobs.scenarios")))
 FEEDBACKS = tuple(KINDS)
@@ -188,18 +187,18 @@ def parse_scenario(data: dict, source: str) -> Scenario:
     known = set(SCHEMA) - {"", "delay.master", "delay.slave"}
     for key in sections:
         if key not in known:
-            raise IiobsError(f"{source}: unknown section [{key}] (allowed: "
+            raise ConfigError(f"{source}: unknown section [{key}] (allowed: "
                              f"{', '.join(sorted(known | {'delay', 'knobs', 'realism'}))})")
     values = {"": section(top, SCHEMA[""], "top level", source)}
     for name in known:
         values[name] = section(sections.get(name, {}), SCHEMA[name], name, source)
     if not isinstance(delays, dict) or set(delays) - {"master", "slave"}:
-        raise IiobsError(f"{source}: [delay] takes only [delay.master] and [delay.slave]")
+        raise ConfigError(f"{source}: [delay] takes only [delay.master] and [delay.slave]")
     for side in ("master", "slave"):
         table = dict(delays.get(side, {"kind": "constant", "delay": 0.0}))
         kind = table.pop("kind", None)
         if kind not in DELAY_SCHEMA:
-            raise IiobsError(f"{source}: [delay.{side}] kind must be one of "
+            raise ConfigError(f"{source}: [delay.{side}] kind must be one of "
                              f"{', '.join(DELAY_SCHEMA)}, got {kind!r}")
         values[f"delay.{side}"] = {"kind": kind, **section(table, DELAY_SCHEMA[kind],
                                                             f"delay.{side}", source)}
@@ -210,14 +209,14 @@ def parse_scenario(data: dict, source: str) -> Scenario:
 def parse_knobs(table: dict, source: str) -> dict[str, dict[str, float]]:
     """[knobs.NAME] tables: each estimator's knobs, checked against the registry."""
     if not isinstance(table, dict):
-        raise IiobsError(f"{source}: [knobs] must hold tables [knobs.NAME]")
+        raise ConfigError(f"{source}: [knobs] must hold tables [knobs.NAME]")
     out = {}
     for name, knobs in table.items():
         if name not in KINDS:
-            raise IiobsError(f"{source}: [knobs.{name}]: unknown estimator (choose from "
+            raise ConfigError(f"{source}: [knobs.{name}]: unknown estimator (choose from "
                              f"{', '.join(KINDS)})")
         if not isinstance(knobs, dict):
-            raise IiobsError(f"{source}: [knobs.{name}] must be a table")
+            raise ConfigError(f"{source}: [knobs.{name}] must be a table")
         check_knobs(name, knobs, f"{source}: [knobs.{name}] ")
         out[name] = {k: float(v) for k, v in knobs.items()}
     return out
@@ -273,7 +272,7 @@ def _vector(value, default: np.ndarray, name: str, n: int) -> np.ndarray:
         return default.copy()
     arr = np.asarray(value, float)
     if arr.shape != (n,):
-        raise IiobsError(f"{name} must have {n} entries, got {len(value)}")
+        raise ConfigError(f"{name} must have {n} entries, got {len(value)}")
     return arr
 
 
@@ -284,7 +283,7 @@ def mobility_axis(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, float]:
     mobility = np.diag(J @ np.linalg.solve(robot.mass_matrix(q), J.T))
     i = int(np.argmax(mobility))
     if mobility[i] <= 0:
-        raise IiobsError(f"{robot.name}: frame '{robot.frame}' cannot move at the start pose "
+        raise ConfigError(f"{robot.name}: frame '{robot.frame}' cannot move at the start pose "
                          "(it lies on the axes of the joints before it): choose another with "
                          "--frame (or [robots] frame), or another start ([initial] q_master)")
     return np.eye(3)[i], 1.0 / mobility[i]
@@ -320,7 +319,7 @@ def _check_realism(realism: Realism, robots: dict[str, Robot], source: str) -> N
             realize(realism, robot, role)
             model_friction(realism, robot, f"[realism.model_friction] {role}")
         except IiobsError as exc:
-            raise IiobsError(f"{source}: {exc}") from None
+            raise ConfigError(f"{source}: {exc}") from None
 
 
 def model_friction(realism: Realism, robot: Robot, who: str):
@@ -369,7 +368,7 @@ def resolve(scenario: Scenario, progress: bool = False) -> Setup:
             spec = ob["bounds"]
             unknown = set(spec) - {"lam1", "lam2", "c"}
             if unknown or len(spec) != 3:
-                raise IiobsError(f"{src}: [observer] bounds takes lam1, lam2, c, got {sorted(spec)}")
+                raise ConfigError(f"{src}: [observer] bounds takes lam1, lam2, c, got {sorted(spec)}")
             return Bounds(**{k: float(v) for k, v in spec.items()})
         if robot.name not in cache:
             budget = None if ob["budget"] == "none" else ob["budget"]
@@ -391,7 +390,7 @@ def resolve(scenario: Scenario, progress: bool = False) -> Setup:
                                              q0s, dm, ds)
         stiff = _damping_step(master, q0m, km, dt), _damping_step(slave, q0s, ks, dt)
     if max(stiff) >= 2.0:
-        raise IiobsError(
+        raise ConfigError(
             f"{src}: the damping is too stiff for the {ctl['rate_hz']:g} Hz control loop: dt x "
             f"largest eigenvalue of M^-1 K = {max(stiff):.3g} at the start pose (must be < 2); "
             "lower [control] p or bandwidth, set k_master/k_slave, or raise rate_hz")
@@ -420,7 +419,7 @@ def resolve(scenario: Scenario, progress: bool = False) -> Setup:
     if wa["enabled"]:
         if wa["normal"] == "human":
             if axis is None:
-                raise IiobsError(f"{src}: [wall] normal = 'human' needs the human force enabled")
+                raise ConfigError(f"{src}: [wall] normal = 'human' needs the human force enabled")
             normal = np.asarray(axis)
         else:
             normal = np.asarray(wa["normal"], float) / np.linalg.norm(wa["normal"])
@@ -492,7 +491,7 @@ def observer_parameters(setup: Setup, side: str) -> dict:
 def _estimator(name: str, robot: Robot, setup: Setup, side: str):
     kind = KINDS.get(name)
     if kind is None:
-        raise IiobsError(f"unknown feedback '{name}' (choose from {', '.join(FEEDBACKS)})")
+        raise ConfigError(f"unknown feedback '{name}' (choose from {', '.join(FEEDBACKS)})")
     sc = setup.scenario
     observer = observer_parameters(setup, side) if kind.observer else None
     est = build(name, robot, sc.knobs.get(name, {}), observer, rate_hz=sc["control"]["rate_hz"],
@@ -512,7 +511,7 @@ class PreparedRun:
     setup: Setup
     feedback: str
     tele: Teleoperator
-    plan: Any
+    plan: RunPlan
     initial: dict
     label: str
 
@@ -540,32 +539,27 @@ def prepare_run(setup: Setup, feedback: str, duration: float | None = None) -> P
     return PreparedRun(setup, feedback, tele, plan, initial, f"{sc.name} [{feedback}]")
 
 
-#: The compiled loop's logs of one batch stay under this many bytes: a larger group of runs
-#: is split into several batches.
+#: The logs of one call of the engine stay under this many bytes: a larger group of runs is
+#: split into several calls.
 BATCH_LOG_BYTES = 1 << 29
 
 
 def run_prepared(runs: list[PreparedRun], progress: bool = False) -> list[TeleopResult]:
-    """Run ``runs``: those that the compiled loop supports and that share an arm pair and a
-    timing in lockstep batches (:func:`iiobs.lockstep.run_planned`), each with the result it
-    gets alone; the others one by one. Results in the order of ``runs``."""
-    from .lockstep import log_bytes, pair_key, run_planned, unsupported
+    """Run ``runs``: those of one timing in shared calls of the engine (each with the result
+    it gets alone). Results in the order of ``runs``."""
+    from .teleop.engine import log_bytes, simulate as run_engine
 
     results: list[TeleopResult | None] = [None] * len(runs)
-    groups: dict[tuple, list[int]] = {}
+    groups: dict[RunPlan, list[int]] = {}
     for i, run in enumerate(runs):
-        if unsupported(run.tele) is None:
-            groups.setdefault((run.plan, pair_key(run.tele)), []).append(i)
-        else:
-            results[i] = run.tele.run(run.plan, run.tele.start(run.plan, **run.initial),
-                                      progress, run.label, engine="python")
-    for (plan, _), members in groups.items():
-        size = max(1, BATCH_LOG_BYTES // log_bytes(plan, runs[members[0]].tele.nv))
+        groups.setdefault(run.plan, []).append(i)
+    for plan, members in groups.items():
+        size = max(1, BATCH_LOG_BYTES // log_bytes(plan, max(runs[i].tele.nv for i in members)))
         for first in range(0, len(members), size):
             batch = members[first:first + size]
-            starts = [runs[i].tele.start(plan, **runs[i].initial) for i in batch]
-            label = runs[batch[0]].label if len(batch) == 1 else f"{len(batch)} runs in lockstep"
-            done = run_planned([runs[i].tele for i in batch], plan, starts, progress, label)
+            starts = [runs[i].tele.start(**runs[i].initial) for i in batch]
+            label = runs[batch[0]].label if len(batch) == 1 else f"{len(batch)} runs"
+            done = run_engine([runs[i].tele for i in batch], plan, starts, progress, label)
             for i, result in zip(batch, done):
                 results[i] = result
     for run, result in zip(runs, results):

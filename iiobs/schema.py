@@ -16,7 +16,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .errors import IiobsError
+from .errors import ConfigError, IiobsError
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -60,18 +60,18 @@ VEC3 = lambda v: isinstance(v, list) and len(v) == 3 and all(is_num(x) for x in 
 def section(table: dict, schema: dict, where: str, source: str) -> dict:
     """``table`` checked against ``schema``, defaults filled in (deep copies)."""
     if not isinstance(table, dict):
-        raise IiobsError(f"{source}: [{where}] must be a table")
+        raise ConfigError(f"{source}: [{where}] must be a table")
     unknown = sorted(set(table) - set(schema))
     if unknown:
-        raise IiobsError(f"{source}: unknown key '{unknown[0]}' in [{where}] "
+        raise ConfigError(f"{source}: unknown key '{unknown[0]}' in [{where}] "
                          f"(allowed: {', '.join(schema)})")
     out = {}
     for key, (default, ok, what) in schema.items():
         if key not in table and default is REQUIRED:
-            raise IiobsError(f"{source}: [{where}] needs '{key}' ({what})")
+            raise ConfigError(f"{source}: [{where}] needs '{key}' ({what})")
         value = table.get(key, default)
         if key in table and not ok(value):
-            raise IiobsError(f"{source}: [{where}] {key} = {value!r} must be {what}")
+            raise ConfigError(f"{source}: [{where}] {key} = {value!r} must be {what}")
         out[key] = copy.deepcopy(value)
     return out
 
@@ -80,11 +80,11 @@ def read_toml(path: str | Path, what: str) -> dict:
     """The table in TOML file ``path``, or an IiobsError naming the file and ``what`` it is."""
     path = Path(path)
     if not path.is_file():
-        raise IiobsError(f"{path}: no such {what}")
+        raise ConfigError(f"{path}: no such {what}")
     try:
         return tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as exc:
-        raise IiobsError(f"{path}: bad TOML ({exc})") from None
+        raise ConfigError(f"{path}: bad TOML ({exc})") from None
 
 
 def json_default(obj):
@@ -100,11 +100,11 @@ def read_json_object(path: str | Path, what: str) -> dict:
     """The JSON object in ``path``, or an IiobsError naming the file and ``what`` it should be."""
     path = Path(path)
     if not path.is_file():
-        raise IiobsError(f"{path}: no such {what}")
+        raise ConfigError(f"{path}: no such {what}")
     try:
         doc = json.loads(path.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise IiobsError(f"{path}: not JSON ({exc})") from None
+        raise ConfigError(f"{path}: not JSON ({exc})") from None
     if not isinstance(doc, dict):
-        raise IiobsError(f"{path}: not a {what} (a JSON object)")
+        raise ConfigError(f"{path}: not a {what} (a JSON object)")
     return doc

@@ -1,8 +1,8 @@
 """Tuning every estimator of a scenario on a training run, and the tuned-settings file.
 
-The training run is the scenario with its own realism seed; each estimator is tuned in its
-loop (:func:`tune_on_run`). Settings tuned on one seed are evaluated on others:
-:func:`tuned_knobs` refuses the same one. Logs are tuned open loop
+The training runs are the scenario with their own realism seeds; each estimator is tuned in
+its loop (:func:`tune_on_run`), scored by its worst training run. Settings tuned on some seeds
+are evaluated on others: :func:`tuned_knobs` refuses a training seed. Logs are tuned open loop
 (:func:`tune_on_log`).
 """
 
@@ -13,16 +13,19 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import IiobsError
+from .errors import ConfigError, LogError
 from .estimate import evaluate, tune_knobs
 from .estimators import KINDS
 from .estimators.tuning import Trajectory, Tuned, search
-from .scenario import Scenario, parse_knobs, resolve, simulate
+from .scenario import Scenario, parse_knobs, prepare_run, resolve, run_prepared
 from .schema import read_json_object
 
-#: Training runs are this long at most (s): each candidate setting is one such run, and the
-#: default scenarios' first contact happens within it.
-TRAINING_SECONDS = 6.0
+#: Training runs are this long at most (s): each candidate setting is one such run per training
+#: seed, and the default scenarios' first contact and its transient happen within it.
+TRAINING_SECONDS = 10.0
+#: Training seeds under realism: a setting is scored by its worst run over them, so that one
+#: lucky draw cannot pick a setting that diverges or oscillates on others.
+TRAINING_SEEDS = 3
 
 
 def tunable(names) -> list[str]:
@@ -30,37 +33,60 @@ def tunable(names) -> list[str]:
     return [n for n in names if KINDS[n].knobs]
 
 
+def training_seeds(seed: int, realistic: bool, count: int = TRAINING_SEEDS) -> list[int]:
+    """The realism seeds a tuning trains on: ``count`` from ``seed`` up (one when the run has
+    nothing random)."""
+    return list(range(seed, seed + (count if realistic else 1)))
+
+
 def tune_on_run(scenario: Scenario, names, seed: int, duration: float | None = None,
-                progress: bool = False) -> tuple[dict[str, Tuned], dict]:
-    """Tune each of ``names`` in the loop of a training run of ``scenario`` with realism seed
-    ``seed``: every candidate setting is a closed-loop run with that estimator, scored by the
-    RMS velocity error of the master's estimate after 0.5 s (a diverged run is infinitely
-    bad). Open-loop replay on a state-feedback run picks settings whose lag destabilises the
-    delayed P+d loop (measured: ur5 and panda under typical realism), so it is not used here.
-    Returns ({name: Tuned}, the training run's description)."""
-    sc = scenario.with_realism(seed=seed)
-    setup = resolve(sc)
-    duration = min(duration or sc[""]["duration"], TRAINING_SECONDS)
-    rate = sc["control"]["rate_hz"]
+                progress: bool = False, seeds: int = TRAINING_SEEDS) -> tuple[dict[str, Tuned], dict]:
+    """Tune each of ``names`` in the loop of training runs of ``scenario`` with realism seeds
+    ``seed``, ``seed + 1``, ... (``seeds`` of them under realism, one when ideal): every
+    candidate setting is a closed-loop run with that estimator per seed, scored by the worst
+    over the seeds of the RMS velocity error of the master's estimate after 0.5 s (a diverged
+    run is infinitely bad). A grid's candidates run together in the engine. Open-loop replay
+    on a state-feedback run picks settings whose lag destabilises the delayed P+d loop
+    (measured: ur5 and panda under typical realism), so it is not used here. Returns
+    ({name: Tuned}, the training runs' description)."""
+    used = training_seeds(seed, not scenario.realism.is_ideal, seeds)
+    setups = [resolve(scenario.with_realism(seed=s)) for s in used]
+    duration = min(duration or scenario[""]["duration"], TRAINING_SECONDS)
+    rate = scenario["control"]["rate_hz"]
+    for setup in setups:
+        # the score needs the master's estimate, not every step of every series
+        setup.scenario.values["control"]["log_every"] = max(
+            setup.scenario["control"]["log_every"], 5)
     out = {}
     for name in tunable(names):
         if progress:
-            print(f"  tuning {name} in the loop of {sc.name} (seed {seed}, {duration:g} s)...",
-                  file=sys.stderr, flush=True)
+            print(f"  tuning {name} in the loop of {scenario.name} (seeds {used[0]} to "
+                  f"{used[-1]}, {duration:g} s)...", file=sys.stderr, flush=True)
 
-        def cost(knobs, name=name):
-            setup.scenario.knobs = {name: knobs}
-            run = simulate(setup, name, duration=duration)
-            if run.diverged:
-                return np.inf
-            err = (run["xh_master"] - run["qd_master"])[run.t > 0.5]
-            return float(np.sqrt(np.mean(err**2)))
+        def costs(candidates, name=name):
+            runs = []
+            for knobs in candidates:
+                for setup in setups:
+                    setup.scenario.knobs = {name: knobs}
+                    runs.append(prepare_run(setup, name, duration))
+            scores = [_score(r) for r in run_prepared(runs)]
+            return [max(scores[i:i + len(setups)]) for i in range(0, len(scores), len(setups))]
 
-        out[name] = search(name, cost, rate, grid=9, refine=12)
-    source = {"kind": "run", "scenario": sc.name, "master": setup.master.name,
-              "slave": setup.slave.name, "realism": sc.realism.preset, "seed": seed,
-              "duration": duration, "in_loop": True}
+        out[name] = search(name, costs, rate, grid=9, refine=12)
+    first = setups[0]
+    source = {"kind": "run", "scenario": scenario.name, "master": first.master.name,
+              "slave": first.slave.name, "realism": scenario.realism.preset, "seed": used[0],
+              "seeds": used, "score": "worst over the seeds", "duration": duration,
+              "in_loop": True}
     return out, source
+
+
+def _score(run) -> float:
+    """The RMS velocity error of the master's estimate after 0.5 s (rad/s); inf if diverged."""
+    if run.diverged:
+        return np.inf
+    err = (run["xh_master"] - run["qd_master"])[run.t > 0.5]
+    return float(np.sqrt(np.mean(err**2)))
 
 
 def tuned_document(tuned: dict[str, Tuned], source: dict) -> dict:
@@ -74,20 +100,22 @@ def load_tuned(path: str | Path) -> dict:
     doc = read_json_object(path, "tuned-settings file")
     if not (isinstance(doc.get("knobs"), dict)
             and isinstance(doc.get("source"), dict)):
-        raise IiobsError(f"{path}: not a tuned-settings file (needs 'source' and 'knobs')")
+        raise ConfigError(f"{path}: not a tuned-settings file (needs 'source' and 'knobs')")
     return doc
 
 
 def tuned_knobs(doc: dict, where: str, scenario: Scenario) -> dict:
     """The knobs of a tuned-settings document for ``scenario``, refused if they were tuned on
-    the run it is (same arm, realism preset and seed)."""
+    the run it is (same arm, realism preset and a training seed)."""
     src = doc["source"]
     realism = scenario.realism
-    if (src.get("kind") == "run" and src.get("seed") == realism.seed
+    trained = src.get("seeds", [src.get("seed")])
+    if (src.get("kind") == "run" and realism.seed in trained
             and src.get("realism") == realism.preset
             and src.get("master") == Path(scenario["robots"]["master"]).stem):
-        raise IiobsError(f"{where}: tuned on {src['master']} under {src['realism']} with seed "
-                         f"{realism.seed}; evaluate on another --seed")
+        raise ConfigError(f"{where}: tuned on {src['master']} under {src['realism']} with seeds "
+                          f"{', '.join(map(str, trained))}, which include {realism.seed}; "
+                          "evaluate on another --seed")
     return parse_knobs(doc["knobs"], where)
 
 
@@ -98,7 +126,7 @@ def tune_on_log(traj: Trajectory, robot, names, train_until: float, observer: di
     (one row per estimator and reference, the tuned-settings document)."""
     test = traj.t >= max(train_until, traj.t[0] + settle)
     if not test.any():
-        raise IiobsError(f"{traj.source}: no samples after --train-until {train_until} s")
+        raise LogError(f"{traj.source}: no samples after --train-until {train_until} s")
     tuned = tune_knobs(traj, robot, names, observer, train_until, settle=settle)
     rows, _ = evaluate(traj, robot, names, {n: t.knobs for n, t in tuned.items()}, observer,
                        refs, test)

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .errors import IiobsError
+from .errors import IiobsError, ModelError
 
 JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
 
@@ -42,7 +42,7 @@ def _number(text: str | None, where: str) -> float | None:
     try:
         return float(text)
     except ValueError:
-        raise IiobsError(f"{where} is not a number: {text!r}") from None
+        raise ModelError(f"{where} is not a number: {text!r}") from None
 
 
 def read_urdf(path: Path) -> UrdfText:
@@ -50,17 +50,17 @@ def read_urdf(path: Path) -> UrdfText:
     try:
         text = path.read_text()
     except (OSError, UnicodeDecodeError) as exc:
-        raise IiobsError(f"{path}: cannot read ({exc})") from None
+        raise ModelError(f"{path}: cannot read ({exc})") from None
     if not text.strip():
-        raise IiobsError(f"{path}: empty file (a URDF is an XML <robot> element)")
+        raise ModelError(f"{path}: empty file (a URDF is an XML <robot> element)")
     try:
         root = ET.fromstring(text)
     except ET.ParseError as exc:
-        raise IiobsError(f"{path}: malformed XML ({exc})") from None
+        raise ModelError(f"{path}: malformed XML ({exc})") from None
     if root.tag != "robot":
         hint = (" (an SDF file: convert it to URDF, e.g. with sdformat_urdf)"
                 if root.tag == "sdf" else "")
-        raise IiobsError(f"{path}: not a URDF (root element <{root.tag}>, expected <robot>){hint}")
+        raise ModelError(f"{path}: not a URDF (root element <{root.tag}>, expected <robot>){hint}")
     out = UrdfText(path, text)
     links = [link.get("name", "") for link in root.findall("link")]
     for link in root.findall("link"):
@@ -68,7 +68,7 @@ def read_urdf(path: Path) -> UrdfText:
         mass = _number(None if mass_el is None else mass_el.get("value"),
                        f"{path}: link '{link.get('name', '')}' mass")
         if mass is not None and not mass >= 0:
-            raise IiobsError(f"{path}: link '{link.get('name', '')}' has mass {mass:g} kg; "
+            raise ModelError(f"{path}: link '{link.get('name', '')}' has mass {mass:g} kg; "
                              "masses must be >= 0")
     known = set(links)
     children: dict[str, str] = {}
@@ -77,18 +77,18 @@ def read_urdf(path: Path) -> UrdfText:
         name, kind = joint.get("name", ""), joint.get("type", "")
         where = f"{path}: joint '{name}'"
         if kind not in JOINT_TYPES:
-            raise IiobsError(f"{where} has type {kind!r}; URDF joint types are "
+            raise ModelError(f"{where} has type {kind!r}; URDF joint types are "
                              f"{', '.join(JOINT_TYPES)}")
         for role in ("parent", "child"):
             el = joint.find(role)
             link = None if el is None else el.get("link")
             if link is None:
-                raise IiobsError(f"{where} has no <{role} link=...>")
+                raise ModelError(f"{where} has no <{role} link=...>")
             if link not in known:
-                raise IiobsError(f"{where}: {role} link '{link}' is not defined in the file")
+                raise ModelError(f"{where}: {role} link '{link}' is not defined in the file")
         child = joint.find("child").get("link")
         if child in children:
-            raise IiobsError(f"{where}: link '{child}' is already the child of joint "
+            raise ModelError(f"{where}: link '{child}' is already the child of joint "
                              f"'{children[child]}' (a URDF is a tree)")
         children[child] = name
         axis = joint.find("axis")
@@ -96,7 +96,7 @@ def read_urdf(path: Path) -> UrdfText:
             xyz = (axis.get("xyz") or "1 0 0").split()
             values = [_number(v, f"{where} axis") for v in xyz]
             if len(values) != 3 or not np.linalg.norm(values) > 0:
-                raise IiobsError(f"{where} has axis {axis.get('xyz')!r}; give a nonzero 3-vector")
+                raise ModelError(f"{where} has axis {axis.get('xyz')!r}; give a nonzero 3-vector")
         mimic = joint.find("mimic")
         if mimic is not None and kind != "fixed":
             out.mimic[name] = mimic.get("joint", "?")
@@ -107,7 +107,7 @@ def read_urdf(path: Path) -> UrdfText:
         what = "no root link (the joints form a loop)" if not roots else (
             f"{len(roots)} root links ({', '.join(roots[:6])}): a URDF is one tree; join them "
             "with a fixed joint, or keep one in its own file")
-        raise IiobsError(f"{path}: {what}")
+        raise ModelError(f"{path}: {what}")
     if repaired:
         out.xml = ET.tostring(root, encoding="unicode")
     return out
@@ -122,7 +122,7 @@ def _check_limits(joint: ET.Element, where: str, out: UrdfText) -> bool:
         upper = _number(limit.get("upper"), f"{where} upper limit")
     if lower is not None and upper is not None:
         if lower > upper:
-            raise IiobsError(f"{where}: lower limit {lower:g} is above upper limit {upper:g}; "
+            raise ModelError(f"{where}: lower limit {lower:g} is above upper limit {upper:g}; "
                              "swap them in the URDF")
         return False
     # urdfdom refuses a missing <limit> and reads missing bounds as 0: mark the joint
@@ -153,7 +153,7 @@ def build_model(urdf: UrdfText) -> pin.Model:
                            if line.strip() and not line.strip().startswith("at line"))
     if model is None:
         reason = printed.removeprefix("Error:").strip() or " ".join(str(error).split())
-        raise IiobsError(f"{urdf.path}: Pinocchio could not build a model: {reason}")
+        raise ModelError(f"{urdf.path}: Pinocchio could not build a model: {reason}")
     for name in urdf.unlimited:
         if model.existJointName(name):
             j = model.joints[model.getJointId(name)]

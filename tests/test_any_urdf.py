@@ -203,44 +203,38 @@ def test_output_paths_are_checked_before_any_work(out, text, tmp_path, capsys):
         assert time.perf_counter() - start < 2.0  # refused before any simulation
 
 
-@pytest.mark.parametrize("engine", ["python", "compiled"])
-def test_ctrl_c_keeps_the_series_computed_so_far(engine, tmp_path, capsys, monkeypatch):
-    from iiobs import lockstep
+@pytest.mark.parametrize("driver", ["python", "compiled"])
+def test_ctrl_c_keeps_the_series_computed_so_far(driver, tmp_path, capsys, monkeypatch):
+    from iiobs.native import library
+    from iiobs.teleop import engine
 
-    if engine == "python":
-        original = Teleoperator._interaction
+    monkeypatch.setattr(engine, "CHUNK", 100)
+    if driver == "python":
+        step = engine._Run.python_step
 
-        def interrupt_at_half_a_second(self, side, t, q, v):
-            if t >= 0.5:
+        def interrupt_at_half_a_second(self, k):
+            if k >= 500:
                 raise KeyboardInterrupt
-            return original(self, side, t, q, v)
+            return step(self, k)
 
-        monkeypatch.setattr(Teleoperator, "_interaction", interrupt_at_half_a_second)
-        monkeypatch.setattr(lockstep, "unsupported", lambda tele: "the test's Python loop")
+        monkeypatch.setattr(engine._Run, "python_step", interrupt_at_half_a_second)
+        monkeypatch.setattr(engine, "driver_for", lambda tele: ("python", "the test's"))
     else:
-        if lockstep.unsupported(_paper_tele()) is not None:
-            pytest.skip("no compiled library")
-        run_chunk = lockstep._run
+        lib = library()
+        advance = lib.runs_advance
 
-        def interrupt_at_half_a_second(k0, *args):
+        def interrupt_at_half_a_second(runs, count, k0, k1):
             if k0 >= 500:
                 raise KeyboardInterrupt
-            return run_chunk(k0, *args)
+            return advance(runs, count, k0, k1)
 
-        monkeypatch.setattr(lockstep, "CHUNK", 100)
-        monkeypatch.setattr(lockstep, "_run", interrupt_at_half_a_second)
+        monkeypatch.setattr(lib, "runs_advance", interrupt_at_half_a_second)
     assert main(["run", "--duration", "2", "--feedback", "observer", "--out",
                  str(tmp_path)]) == 130
     err = capsys.readouterr().err
     assert "interrupted (observer at t = 0.49" in err
     t = np.load(tmp_path / "observer.npz")["t"]
     assert 0.4 < t[-1] < 0.5 and (tmp_path / "metrics.json").is_file()
-
-
-def _paper_tele():
-    from iiobs.scenario import paper_scenario, prepare_run, resolve
-
-    return prepare_run(resolve(paper_scenario()), "observer", 0.1).tele
 
 
 # ---- random chains and trees ----------------------------------------------------------------

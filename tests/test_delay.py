@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import iiobs
-from iiobs.delay import (ConstantDelay, DelayChannel, DelayProfile, JitterDelay, SinusoidalDelay,
+from iiobs.teleop import (ConstantDelay, DelayChannel, DelayProfile, JitterDelay, SinusoidalDelay,
                          TraceDelay)
 
 

@@ -256,13 +256,15 @@ def test_cli_tune_then_run_and_compare_refuse_the_training_seed(tmp_path, capsys
                  str(out)]) == 0
     doc = json.loads((out / "tuned.json").read_text())
     assert set(doc["knobs"]) == {"finite_difference", "levant"}
-    assert doc["source"]["seed"] == 5 and doc["source"]["realism"] == "typical"
+    assert doc["source"]["seeds"] == [5, 6, 7] and doc["source"]["realism"] == "typical"
     assert "No knobs to tune: observer." in (out / "tuning.md").read_text()
     capsys.readouterr()
-    assert main(["run", "--realism", "typical", "--seed", "5", "--tuned", str(out / "tuned.json"),
-                 "--duration", "0.5", "--out", str(tmp_path / "r")]) == 2
-    assert "evaluate on another --seed" in capsys.readouterr().err
-    assert main(["run", "--realism", "typical", "--seed", "6", "--tuned", str(out / "tuned.json"),
+    for seed in ("5", "7"):  # every training seed is refused
+        assert main(["run", "--realism", "typical", "--seed", seed, "--tuned",
+                     str(out / "tuned.json"), "--duration", "0.5", "--out",
+                     str(tmp_path / "r")]) == 2
+        assert "evaluate on another --seed" in capsys.readouterr().err
+    assert main(["run", "--realism", "typical", "--seed", "8", "--tuned", str(out / "tuned.json"),
                  "--feedback", "levant", "--duration", "0.5", "--out", str(tmp_path / "r")]) == 0
 
 

@@ -10,7 +10,7 @@ from scipy.integrate import solve_ivp
 
 import iiobs
 from conftest import PAPER_BOUNDS, estimated_bounds, random_state, robot, true_trajectory, wobble
-from iiobs.estimators.observer import gain_kx, gain_ks, projection
+from iiobs.estimators.observer import projection
 
 
 def bounds_for(name):
@@ -51,15 +51,14 @@ def test_reset_defaults_follow_the_paper(planar):
     assert not obs.xh.flags.writeable
 
 
-def test_gain_formulas_match_eq3():
-    p = np.array([0.3, 20.0, 5.0, 1.0, 5.0, 0.1, 4.0, 20.0, math.inf])
+def test_gain_formulas_match_eq3(planar):
+    obs = iiobs.AugmentedIIObserver(planar, PAPER_BOUNDS)
     r, sh, sigma = 1.7, 0.2, 0.3
     kx = (2 / 5 + 5 / 4 * (3 * 20 + 25 * sh) + 4 * 20 * r * r / 4) / 0.3
-    assert gain_kx(r, sh, p) == pytest.approx(kx)
     ks = 5 / 16 * (625 * r * r / 0.09 + 4 * kx * kx * sigma * r * r + 2)
-    assert gain_ks(sigma, r, kx, p) == pytest.approx(ks)
-    p[-1] = 100.0
-    assert gain_kx(r, sh, p) == 100.0
+    assert obs.gains(r, sh, sigma) == pytest.approx((kx, ks))
+    capped = iiobs.AugmentedIIObserver(planar, PAPER_BOUNDS, kx_max=100.0)
+    assert capped.gains(r, sh, sigma)[0] == 100.0
 
 
 @pytest.mark.parametrize(
@@ -87,7 +86,7 @@ def coupled_continuous(r, obs, torque, q0, v0, duration, s0_observer=None, **ivp
 def lyapunov_of(obs, r, q, x, o):
     n = r.nv
     xi, rr, sh = o[:n], o[n], o[n + 1]
-    xh = xi + gain_kx(rr, sh, obs._p) * q
+    xh = xi + obs.gains(rr, sh, 0.0)[0] * q
     eta = (x - xh) / rr
     st = xh @ xh - sh
     return 0.25 * (2 * eta @ r.mass_matrix(q) @ eta + 2 * (rr - obs.cr) ** 2 + st * st)
@@ -197,7 +196,7 @@ def test_discrete_approaches_continuous_first_order(planar):
         err = 0.0
         for t, _, xh, rr, sh, *_ in log:
             o = reference(t)
-            xh_c = o[4:6] + gain_kx(o[6], o[7], obs._p) * o[:2]
+            xh_c = o[4:6] + obs.gains(o[6], o[7], 0.0)[0] * o[:2]
             err = max(err, np.abs(xh - xh_c).max(), abs(rr - o[6]))
         errors.append(err)
     orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))

@@ -11,11 +11,12 @@ import pytest
 import iiobs
 from conftest import random_state, robot
 from iiobs.cli import main
-from iiobs.controller import PDGains
-from iiobs.delay import ConstantDelay
+from iiobs.teleop import PDGains
+from iiobs.teleop import ConstantDelay
 from iiobs.friction import FrictionModel
-from iiobs.realism import (ChannelSpec, FrictionSpec, GilbertElliott, JointSensor,
-                           PacketChannel, PlantSpec, Realism, SensorSpec, arm_mass,
+from iiobs.teleop import PacketChannel
+from iiobs.realism import (ChannelSpec, FrictionSpec, JointSensor, PlantSpec, Realism,
+                           SensorSpec, arm_mass,
                            perturbed_plant, realism_from_table)
 from iiobs.scenario import arm_scenario, paper_scenario, resolve, simulate
 from iiobs.teleop import Teleoperator
@@ -129,7 +130,7 @@ def test_loss_fraction_and_burst_length(loss, burst):
 
 def test_gilbert_elliott_refuses_impossible_bursts():
     with pytest.raises(iiobs.IiobsError, match="needs bursts of at least"):
-        GilbertElliott(0.8, 2.0, np.random.default_rng(0))
+        ChannelSpec(loss=0.8, burst=2.0)
     with pytest.raises(iiobs.IiobsError, match="probability in"):
         ChannelSpec(loss=1.0)
 

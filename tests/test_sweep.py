@@ -62,12 +62,8 @@ def test_pool_and_dask_give_identical_results(tmp_path):
             == by_key["estimator-observer_realism-ideal_seed-1"])
     doc = json.loads(next((tmp_path / "pool" / "runs").glob("*.json")).read_text())
     assert {"control", "robots", "realism", "delay"} <= set(doc["scenario"])
-    # the ideal points share the arm pair: compiled lockstep batches; sensors: the Python loop
-    from iiobs import native
-
-    compiled = "compiled" if native.load() else "python"
-    engines = {d["key"]: d["timing"]["engine"] for d in inline}
-    assert all(e == ("python" if "typical" in k else compiled) for k, e in engines.items())
+    # every point, ideal or realistic, through the compiled driver
+    assert {d["timing"]["engine"] for d in inline} == {"compiled"}
 
 
 def test_summary_intervals_over_seeds(tmp_path):
@@ -89,7 +85,7 @@ def test_summary_intervals_over_seeds(tmp_path):
 
 
 def test_a_killed_sweep_resumes_with_the_missing_points_only(tmp_path):
-    path = write(tmp_path, GRID.format(duration=1.0))
+    path = write(tmp_path, GRID.format(duration=10.0))  # long enough to be caught midway
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "iiobs.cli", "sweep", str(path), "--out",
                              str(out), "--workers", "1"], stderr=subprocess.PIPE,
@@ -131,7 +127,7 @@ seed = [0, 1]
     assert len(results) == 4 and len(failed) == 2
     assert all("M(q) is singular" in d["reason"] and "\n" not in d["reason"] for d in failed)
     summary = (tmp_path / "out" / "summary.md").read_text()
-    assert "4 points (2 failed)" in summary and "## Failed points" in summary
+    assert "4 points (0 diverged, 2 failed)" in summary and "## Failed points" in summary
 
 
 @pytest.mark.parametrize("axes, text", [
@@ -166,3 +162,25 @@ def test_points_that_would_share_a_result_file_are_refused(tmp_path, capsys):
     text = f'[axes]\nrobot = ["{BUNDLED_ROBOTS_DIR / "planar_2dof.urdf"}", "{copy}"]\n'
     assert main(["sweep", str(write(tmp_path, text)), "--out", str(tmp_path / "o")]) == 2
     assert "would share the result file robot-planar-2dof.json" in capsys.readouterr().err
+
+
+def test_a_diverged_point_is_recorded_as_diverged_not_failed(tmp_path):
+    from iiobs.sweep import write_summary
+
+    text = """
+duration = 1.0
+[axes]
+estimator = ["state"]
+"control.p" = [100.0, 1e7]
+"""
+    sweep = load_sweep(write(tmp_path, text))
+    results = run_sweep(sweep, tmp_path / "out", workers=1, progress=False)
+    status = {d["values"]["control.p"]: d for d in results}
+    assert status[100.0]["status"] == "ok"
+    bad = status[1e7]
+    assert bad["status"] == "diverged"
+    assert "blow-up" in bad["reason"] or "not finite" in bad["reason"]
+    assert {r["diverged"] for r in aggregate(sweep, results) if r["control.p"] == 1e7} == {1}
+    write_summary(sweep, results, tmp_path / "out")
+    summary = (tmp_path / "out" / "summary.md").read_text()
+    assert "2 points (1 diverged, 0 failed)" in summary and "## Diverged points" in summary

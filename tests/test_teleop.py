@@ -10,9 +10,9 @@ import pytest
 import iiobs
 from conftest import PAPER_BOUNDS
 from iiobs.cli import main
-from iiobs.controller import PDGains, check_gains, design_damping
-from iiobs.delay import ConstantDelay, SinusoidalDelay
-from iiobs.environment import HumanForce, Wall
+from iiobs.teleop import PDGains, check_gains, design_damping
+from iiobs.teleop import ConstantDelay, SinusoidalDelay
+from iiobs.teleop import HumanForce, Wall
 from iiobs.scenario import paper_scenario, resolve, simulate
 from iiobs.teleop import Teleoperator
 

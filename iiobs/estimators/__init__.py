@@ -4,15 +4,16 @@ Every estimator has ``reset(y0, xh0=None)`` and ``step(y, u, dt, x_true=None) ->
 :mod:`iiobs.estimators.base`).
 """
 
-from .base import (FrictionCompensated, TrueVelocity, VelocityEstimator, check_dt,
-                   check_vector)
+from .base import (FrictionCompensated, NativeEstimator, TrueVelocity, VelocityEstimator,
+                   check_dt, check_vector)
 from .differences import FiniteDifference
 from .kalman import KinematicKalman, ModelKalman
 from .levant import LevantDifferentiator
 from .observer import AugmentedIIObserver
-from .registry import ESTIMATORS, KINDS, EstimatorKind, Knob, build, check_knobs
+from .registry import (BUILTIN, ESTIMATORS, KINDS, EstimatorKind, Knob, build, builtin,
+                       check_knobs)
 
-__all__ = ["ESTIMATORS", "KINDS", "AugmentedIIObserver", "EstimatorKind", "FiniteDifference",
-           "FrictionCompensated", "Knob", "build", "check_knobs",
+__all__ = ["BUILTIN", "ESTIMATORS", "KINDS", "AugmentedIIObserver", "EstimatorKind", "FiniteDifference",
+           "FrictionCompensated", "Knob", "NativeEstimator", "build", "builtin", "check_knobs",
            "KinematicKalman", "LevantDifferentiator", "ModelKalman", "TrueVelocity",
            "VelocityEstimator", "check_dt", "check_vector"]

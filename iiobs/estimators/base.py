@@ -1,19 +1,27 @@
-"""The velocity-estimator interface, state feedback, and a friction-aware wrapper.
+"""The velocity-estimator interface, the built-in estimators' common base, state feedback, and
+friction compensation.
 
 Every estimator has ``reset(y0, xh0=None)`` and ``step(y, u, dt, x_true=None) -> xh``: ``y`` the
 measured joint coordinates at the new sample (rad), ``u`` the total torque applied over the
 interval just ended (N m), ``dt`` the interval (s). ``x_true`` is the true velocity, which only
-state feedback (a simulation baseline) reads.
+state feedback (a simulation baseline) reads. A class of your own that has these runs in the
+teleoperation loop as it is (in its Python driver); the built-in ones are the engine's C++
+estimators (:class:`NativeEstimator`), which the compiled driver runs directly.
 """
 
 from __future__ import annotations
 
+import ctypes
 import math
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from ..errors import IiobsError
+from ..errors import ConfigError, DivergedError
+from ..native import Native, OwnHandle
+
+#: Codes of the engine's estimator step (iiobs/native/engine.hpp, EstimatorCode).
+INPUT_NOT_FINITE, MODEL_NOT_FINITE, OVERFLOW, BAD_DT, NEEDS_TRUTH = 1, 2, 3, 5, 6
 
 
 @runtime_checkable
@@ -34,72 +42,149 @@ class VelocityEstimator(Protocol):
 
 
 def check_vector(name: str, value, n: int) -> np.ndarray:
-    """``value`` as a finite float array of shape (n,), or an IiobsError naming ``name``."""
+    """``value`` as a finite float array of shape (n,), or a ConfigError naming ``name``."""
     arr = np.asarray(value, dtype=float)
     if arr.shape != (n,):
-        raise IiobsError(f"{name} must have shape ({n},), got {arr.shape}")
+        raise ConfigError(f"{name} must have shape ({n},), got {arr.shape}")
     if not np.all(np.isfinite(arr)):
-        raise IiobsError(f"{name} has non-finite entries: {arr.tolist()}")
+        raise ConfigError(f"{name} has non-finite entries: {arr.tolist()}")
     return arr
 
 
 def check_dt(dt: float) -> float:
     if not (isinstance(dt, (int, float)) and 0.0 < dt < math.inf):
-        raise IiobsError(f"dt must be a positive finite number of seconds, got {dt!r}")
+        raise ConfigError(f"dt must be a positive finite number of seconds, got {dt!r}")
     return float(dt)
 
 
-class TrueVelocity:
-    """State feedback: the estimate is the true velocity (a simulation baseline)."""
+def positive(who: str, name: str, value) -> float:
+    """``value`` as a float > 0, or a ConfigError naming it."""
+    if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value)
+                                       and value > 0):
+        raise ConfigError(f"{who}: {name} must be a number > 0, got {value!r}")
+    return float(value)
 
-    name = "state"
 
-    def __init__(self, nv: int) -> None:
+def _ready(x, n: int) -> bool:
+    return (type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (n,)
+            and x.flags.c_contiguous)
+
+
+class NativeEstimator:
+    """A built-in estimator: its state and update live in the engine (``kind``, one of the C++
+    estimators); ``robot`` for the model-based ones."""
+
+    name: str
+    kind: str
+
+    def __init__(self, nv: int, robot=None) -> None:
         self.nv = int(nv)
-        self._xh = np.zeros(self.nv)
-
-    def reset(self, y0, xh0=None) -> None:
-        check_vector("y0", y0, self.nv)
-        self._xh[:] = 0.0 if xh0 is None else check_vector("xh0", xh0, self.nv)
-
-    def step(self, y, u, dt, x_true=None) -> np.ndarray:
-        if x_true is None:
-            raise IiobsError("state feedback needs the true velocity: pass x_true")
-        self._xh[:] = x_true
-        return self._xh
-
-    def restore_state(self, xh: np.ndarray) -> None:
-        """Take back the estimate the compiled loop (iiobs.lockstep) ended with."""
-        self._xh[:] = xh
+        self._robot = robot
+        self._model = None if robot is None else OwnHandle(robot.model)
+        self._native = Native(self.kind, self.nv, 0 if robot is None else self._model.value)
+        self._lib = self._native.lib
+        self._xh = self._native.view("xh")
+        self._xh_view = self._xh.view()
+        self._xh_view.flags.writeable = False
 
     @property
     def xh(self) -> np.ndarray:
-        return self._xh
+        """Velocity estimate (rad/s): a read-only view, updated in place by each step."""
+        return self._xh_view
+
+    def reset(self, y0, xh0=None) -> None:
+        if self._robot is not None:
+            # the model as it is now (its gravity or inertias may have changed since)
+            self._model = OwnHandle(self._robot.model)
+            self._lib.estimator_model(self._native.ptr, self._model.value)
+        y0 = np.ascontiguousarray(check_vector("y0", y0, self.nv))
+        xh0 = None if xh0 is None else np.ascontiguousarray(check_vector("xh0", xh0, self.nv))
+        code = self._lib.estimator_reset(self._native.ptr, y0.ctypes.data,
+                                         None if xh0 is None else xh0.ctypes.data)
+        if code:
+            self._fail(code, y0, None, None)
+
+    def step(self, y, u, dt, x_true=None) -> np.ndarray:
+        """Advance one sample: ``y`` measured at the new time (rad), ``u`` the total torque
+        held over the interval (N m), ``dt`` (s). Returns the new estimate xh (rad/s)."""
+        n = self.nv
+        if not (_ready(y, n) and _ready(u, n) and (x_true is None or _ready(x_true, n))):
+            y = np.ascontiguousarray(check_vector("y", y, n))
+            u = np.ascontiguousarray(check_vector("u", u, n))
+            x_true = None if x_true is None else np.ascontiguousarray(
+                check_vector("x_true", x_true, n))
+        code = self._lib.estimator_step(self._native.ptr, y.ctypes.data, u.ctypes.data,
+                                        float(dt), None if x_true is None else x_true.ctypes.data)
+        if code:
+            self._fail(code, y, u, dt)
+        return self._xh_view
+
+    def replay(self, y: np.ndarray, u: np.ndarray, dt: np.ndarray) -> np.ndarray:
+        """The estimates (N x nv) over a recorded trajectory, from a reset at y[0]: sample k's
+        positions ``y[k]``, the torque ``u[k - 1]`` held up to it, the interval ``dt[k]``
+        told (NaN: missing, the estimate held). Rows from a failed step on are NaN."""
+        y, u, dt = (np.ascontiguousarray(a, dtype=float) for a in (y, u, dt))
+        out = np.empty_like(y)
+        code = ctypes.c_int()
+        self._lib.estimator_replay(self._native.ptr, y.shape[0], y.ctypes.data, u.ctypes.data,
+                                   dt.ctypes.data, out.ctypes.data, code)
+        return out
+
+    def failure_message(self, code: int, y, dt) -> str:
+        if code == MODEL_NOT_FINITE:
+            return f"{self.name}: the model's acceleration is not finite at y = {np.asarray(y).tolist()}"
+        return f"{self.name}: the estimate overflows this step (dt = {dt})"
+
+    def _fail(self, code: int, y, u, dt) -> None:
+        if code == INPUT_NOT_FINITE:
+            check_vector("y", y, self.nv)
+            check_vector("u", u, self.nv)
+        if code == BAD_DT:
+            check_dt(dt)
+            raise ConfigError(f"{self.name}: cannot design its filter for dt = {dt}")
+        if code == NEEDS_TRUTH:
+            raise ConfigError("state feedback needs the true velocity: pass x_true")
+        joint = int(self._native.get("failed_joint"))
+        raise DivergedError(self.failure_message(code, y, dt),
+                            joint=None if joint < 0 else joint, quantity=self.name)
+
+
+class TrueVelocity(NativeEstimator):
+    """State feedback: the estimate is the true velocity (a simulation baseline)."""
+
+    name = kind = "state"
 
 
 class FrictionCompensated:
-    """A model-based estimator told of joint friction and a torque sensor offset: it is given
-    u + tau_f(xh) - offset, with tau_f the friction torque at its own last estimate, so that
-    its model's f = M^-1(u + tau_f - offset - C xh - g) includes them. Everything else (r,
-    sigma_hat, kx, ...) is the wrapped estimator's."""
+    """A built-in model-based estimator told of joint friction and a torque sensor offset: it
+    is given u + tau_f(xh) - offset, with tau_f the friction torque at its own last estimate,
+    so that its model's f = M^-1(u + tau_f - offset - C xh - g) includes them. This configures
+    ``inner`` itself (the engine applies it); everything else (r, sigma_hat, kx, ...) is
+    ``inner``'s."""
 
-    def __init__(self, inner: VelocityEstimator, friction=None, offset=None) -> None:
+    def __init__(self, inner: NativeEstimator, friction=None, offset=None) -> None:
+        if not isinstance(inner, NativeEstimator):
+            raise ConfigError(f"friction compensation wraps a built-in estimator, not "
+                              f"{type(inner).__name__}")
         if friction is not None and friction.nv != inner.nv:
-            raise IiobsError(f"friction model has {friction.nv} joints, the estimator {inner.nv}")
+            raise ConfigError(f"friction model has {friction.nv} joints, the estimator {inner.nv}")
         self.inner, self.friction = inner, friction
         self.offset = None if offset is None else check_vector("torque offset", offset, inner.nv)
         self.name, self.nv = inner.name, inner.nv
+        native = inner._native
+        native.lib.estimator_compensate(native.ptr, None if friction is None
+                                        else friction.native.ptr)
+        native.set(offset=[] if self.offset is None else self.offset)
+        self._native = native
 
     def reset(self, y0, xh0=None, **kwargs) -> None:
         self.inner.reset(y0, xh0, **kwargs)
 
     def step(self, y, u, dt, x_true=None) -> np.ndarray:
-        u = np.asarray(u, float)
-        if self.friction is not None:
-            u = u + self.friction.torque(self.inner.xh)
-        if self.offset is not None:
-            u = u - self.offset
         return self.inner.step(y, u, dt, x_true)
+
+    def replay(self, y, u, dt) -> np.ndarray:
+        return self.inner.replay(y, u, dt)
 
     @property
     def xh(self) -> np.ndarray:
@@ -107,4 +192,6 @@ class FrictionCompensated:
 
     def __getattr__(self, name: str):
         # only reached for what this wrapper does not define: the wrapped estimator's extras
+        if name == "inner":
+            raise AttributeError(name)
         return getattr(self.inner, name)

@@ -6,9 +6,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..errors import IiobsError
+from ..errors import ConfigError
 from ..robot import Robot
-from .base import FrictionCompensated, TrueVelocity, VelocityEstimator
+from .base import FrictionCompensated, NativeEstimator, TrueVelocity, VelocityEstimator
 from .differences import FiniteDifference
 from .kalman import KinematicKalman, ModelKalman
 from .levant import LevantDifferentiator
@@ -61,10 +61,22 @@ KINDS: dict[str, EstimatorKind] = {k.name: k for k in (
 #: Estimators that estimate (every kind but state feedback).
 ESTIMATORS = tuple(k for k in KINDS if k != "state")
 
+#: The built-in classes, which the engine runs itself (exactly these: a subclass may step
+#: differently, so it runs as Python).
+BUILTIN = (AugmentedIIObserver, FiniteDifference, KinematicKalman, LevantDifferentiator,
+           ModelKalman, TrueVelocity)
+
+
+def builtin(estimator) -> NativeEstimator | FrictionCompensated | None:
+    """``estimator`` if the engine runs it as it is (a built-in class, or one wrapped in
+    :class:`FrictionCompensated`), else None (a class of your own)."""
+    inner = estimator.inner if type(estimator) is FrictionCompensated else estimator
+    return estimator if type(inner) in BUILTIN else None
+
 
 def kind(name: str) -> EstimatorKind:
     if name not in KINDS:
-        raise IiobsError(f"unknown estimator '{name}' (choose from {', '.join(KINDS)})")
+        raise ConfigError(f"unknown estimator '{name}' (choose from {', '.join(KINDS)})")
     return KINDS[name]
 
 
@@ -76,13 +88,13 @@ def check_knobs(name: str, knobs: dict, where: str = "") -> dict[str, float]:
     unknown = sorted(set(knobs) - set(allowed))
     if unknown:
         what = ", ".join(allowed) if allowed else "none"
-        raise IiobsError(f"{where}estimator {name} has no knob '{unknown[0]}' (knobs: {what})")
+        raise ConfigError(f"{where}estimator {name} has no knob '{unknown[0]}' (knobs: {what})")
     out = {}
     for kn in k.knobs:
         value = knobs.get(kn.name, kn.default)
         if isinstance(value, bool) or not (isinstance(value, (int, float))
                                            and math.isfinite(value) and value > 0):
-            raise IiobsError(f"{where}estimator {name}: {kn.name} must be a number > 0 "
+            raise ConfigError(f"{where}estimator {name}: {kn.name} must be a number > 0 "
                              f"({kn.unit}), got {value!r}")
         out[kn.name] = float(value)
     return out
@@ -108,7 +120,7 @@ def _build(name: str, robot: Robot, k: dict, observer: dict | None,
         return TrueVelocity(n)
     if name in ("observer", "observer_dob"):
         if observer is None:
-            raise IiobsError(f"estimator {name} needs the observer's bounds and parameters")
+            raise ConfigError(f"estimator {name} needs the observer's bounds and parameters")
         if name == "observer_dob":  # its bandwidth replaces any cap on kx
             observer = {key: v for key, v in observer.items() if key != "kx_max"}
         return AugmentedIIObserver(robot, **observer, **k)

@@ -18,10 +18,10 @@ from typing import Callable
 import numpy as np
 from scipy import optimize
 
-from ..errors import IiobsError
+from ..errors import ConfigError, IiobsError, LogError
 from ..robot import Robot
 from .base import VelocityEstimator
-from .registry import kind, build
+from .registry import build, builtin, kind
 
 
 @dataclass(frozen=True)
@@ -57,7 +57,7 @@ class Trajectory:
         """The samples with start <= t < stop (the first of them is the estimator's y0)."""
         keep = (self.t >= start) & (self.t < stop)
         if keep.sum() < 3:
-            raise IiobsError(f"{self.source}: fewer than 3 samples in [{start}, {stop}) s")
+            raise LogError(f"{self.source}: fewer than 3 samples in [{start}, {stop}) s")
         return replace(self, t=self.t[keep], y=self.y[keep], u=self.u[keep], dt=self.dt[keep],
                        reference=self.reference[keep])
 
@@ -68,7 +68,10 @@ class Trajectory:
 
 def replay(estimator: VelocityEstimator, traj: Trajectory) -> np.ndarray:
     """The estimates (N x nv) of ``estimator`` run causally over ``traj``; a missing sample
-    repeats the previous estimate."""
+    repeats the previous estimate. A built-in estimator replays in the engine (rows from a
+    failed step on are NaN); a class of your own, step by step."""
+    if builtin(estimator) is not None:
+        return estimator.replay(traj.y, traj.u, traj.dt)
     out = np.zeros_like(traj.reference)
     estimator.reset(traj.y[0])
     xh = np.zeros(traj.y.shape[1])
@@ -105,12 +108,13 @@ class Tuned:
     evaluations: int
 
 
-def search(name: str, cost: Callable[[dict], float], rate_hz: float, grid: int = 13,
-           refine: int = 40) -> Tuned:
-    """The knobs of estimator ``name`` minimising ``cost(knobs)``: a log-spaced grid over each
+def search(name: str, costs: Callable[[list[dict]], list[float]], rate_hz: float,
+           grid: int = 13, refine: int = 40) -> Tuned:
+    """The knobs of estimator ``name`` minimising the cost: ``costs(candidates)`` scores a list
+    of settings at once (so that the grid's can run together). A log-spaced grid over each
     knob's range (``grid`` points for one knob, ``grid // 2 + 1`` per axis for two), then a
     bounded local search from the best point (Brent for one knob, Nelder-Mead for two, at most
-    ``refine`` more evaluations), in log10 space. A cost that raises IiobsError is infinite."""
+    ``refine`` more evaluations), in log10 space. Costs that raise IiobsError are infinite."""
     k = kind(name)
     ranges = []
     for kn in k.knobs:
@@ -118,20 +122,29 @@ def search(name: str, cost: Callable[[dict], float], rate_hz: float, grid: int =
         ranges.append((math.log10(kn.low), math.log10(high)))
     cache: dict[tuple, float] = {}
 
+    def key_of(logs) -> tuple:
+        return tuple(round(float(x), 6) for x in logs)
+
+    def evaluate(many) -> None:
+        todo = list(dict.fromkeys(key for key in map(key_of, many) if key not in cache))
+        if not todo:
+            return
+        try:
+            found = costs([{kn.name: 10.0 ** x for kn, x in zip(k.knobs, key)} for key in todo])
+        except IiobsError:
+            found = [math.inf] * len(todo)
+        cache.update(zip(todo, map(float, found)))
+
     def at(logs) -> float:
-        key = tuple(round(float(x), 6) for x in logs)
-        if key not in cache:
-            try:
-                cache[key] = float(cost({kn.name: 10.0 ** x for kn, x in zip(k.knobs, key)}))
-            except IiobsError:
-                cache[key] = math.inf
-        return cache[key]
+        evaluate([logs])
+        return cache[key_of(logs)]
 
     if not ranges:
         return Tuned(name, {}, at(()), len(cache))
     axis = grid if len(ranges) == 1 else grid // 2 + 1
     grids = [np.linspace(lo, hi, axis) for lo, hi in ranges]
     points = np.array(np.meshgrid(*grids, indexing="ij")).reshape(len(ranges), -1).T
+    evaluate(points)
     best = min(points, key=at)
     if len(ranges) == 1:
         step = grids[0][1] - grids[0][0]
@@ -156,10 +169,14 @@ def tune(name: str, robot: Robot, traj: Trajectory, observer: dict | None = None
     rate, mask = traj.rate_hz, settled(traj, settle)
 
     def cost(knobs):
-        est = build(name, robot, knobs, observer, rate_hz=rate, friction=friction, offset=offset)
+        try:
+            est = build(name, robot, knobs, observer, rate_hz=rate, friction=friction,
+                        offset=offset)
+        except IiobsError:
+            return math.inf
         return errors(replay(est, traj), traj.reference, mask)["rms"]
 
-    return search(name, cost, rate)
+    return search(name, lambda candidates: [cost(k) for k in candidates], rate)
 
 
 def local_polynomial_derivative(t: np.ndarray, q: np.ndarray, half_window: int = 10,
@@ -172,9 +189,9 @@ def local_polynomial_derivative(t: np.ndarray, q: np.ndarray, half_window: int =
     q = np.asarray(q, float).reshape(t.size, -1)
     n, w = t.size, 2 * half_window + 1
     if n < w:
-        raise IiobsError(f"a local polynomial over {w} samples needs at least {w} samples")
+        raise ConfigError(f"a local polynomial over {w} samples needs at least {w} samples")
     if not 1 <= order <= degree:
-        raise IiobsError(f"derivative order {order} needs 1 <= order <= degree {degree}")
+        raise ConfigError(f"derivative order {order} needs 1 <= order <= degree {degree}")
     starts = np.clip(np.arange(n) - half_window, 0, n - w)
     idx = starts[:, None] + np.arange(w)
     dt = t[idx] - t[:, None]  # time relative to the sample: derivatives are coefficients

@@ -1,24 +1,22 @@
-"""``python -m iiobs.native``: build the C++ library and compile the lockstep loop now (both
-cached), instead of at the first run; prints where they are, or why there is none."""
+"""``python -m iiobs.native``: build the engine now (cached) instead of at the first run, and say
+where it is, or, in one line, why it cannot be built."""
 
 import sys
 import time
 
-from . import load, unavailable_reason, _state
+from ..errors import EngineError
+from . import library, library_file
 
 
 def main() -> int:
     start = time.perf_counter()
-    if not load(verbose=True):
-        print(f"iiobs.native: not available: {unavailable_reason()}; runs use the Python loop",
-              file=sys.stderr)
-        return 0  # iiobs works without it, more slowly
-    from ..scenario import paper_scenario, resolve, simulate
-
-    setup = resolve(paper_scenario())
-    result = simulate(setup, "observer", duration=0.01)
-    print(f"iiobs.native: {_state['path']}; lockstep loop compiled "
-          f"({result.info['engine']}) in {time.perf_counter() - start:.0f} s", file=sys.stderr)
+    try:
+        library(verbose=True)
+    except EngineError as exc:
+        print(f"iiobs: {exc}", file=sys.stderr)
+        return 2
+    print(f"iiobs: engine ready in {time.perf_counter() - start:.1f} s: {library_file()}",
+          file=sys.stderr)
     return 0
 
 

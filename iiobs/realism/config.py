@@ -12,10 +12,15 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import IiobsError
+from ..errors import ConfigError, IiobsError
 from ..schema import is_num
 
 PRESET_NAMES = ("ideal", "typical", "harsh")
+
+#: Control ticks per block of random numbers: sensors and channels draw a block at a time, the
+#: engine one per chunk of this many control steps, so that a run's draws do not depend on
+#: its length or on how it is driven.
+BLOCK = 2000
 
 #: Random streams of a seed: one per perturbed plant, sensor and channel, so that each draw
 #: is the same whatever else is switched on.
@@ -32,7 +37,7 @@ def _rules_check(obj, rules: dict[str, tuple]) -> None:
     for name, (ok, what) in rules.items():
         value = getattr(obj, name)
         if not ok(value):
-            raise IiobsError(f"{obj.LABEL} {name} = {value!r} must be {what}")
+            raise ConfigError(f"{obj.LABEL} {name} = {value!r} must be {what}")
 
 
 _NONNEG = (lambda v: is_num(v) and v >= 0, "a number >= 0")
@@ -77,9 +82,9 @@ class SensorSpec:
             "stale_probability": _PROB, "drop_probability": _PROB,
         })
         if self.position_step > 0 and self.counts_per_rev > 0:
-            raise IiobsError(f"{self.LABEL} give position_step or counts_per_rev, not both")
+            raise ConfigError(f"{self.LABEL} give position_step or counts_per_rev, not both")
         if self.stale_probability + self.drop_probability >= 1:
-            raise IiobsError(f"{self.LABEL} stale_probability + drop_probability must be < 1")
+            raise ConfigError(f"{self.LABEL} stale_probability + drop_probability must be < 1")
 
     @property
     def step(self) -> float:
@@ -144,7 +149,7 @@ class PlantSpec:
         })
         object.__setattr__(self, "payload_com", tuple(float(x) for x in self.payload_com))
         if self.payload_mass > 0 and self.payload_fraction > 0:
-            raise IiobsError(f"{self.LABEL} give payload_mass or payload_fraction, not both")
+            raise ConfigError(f"{self.LABEL} give payload_mass or payload_fraction, not both")
 
     @property
     def is_ideal(self) -> bool:
@@ -169,7 +174,7 @@ class ChannelSpec:
             "burst": (lambda v: is_num(v) and v >= 1, "a number >= 1 (packets)"),
         })
         if self.burst > 1 and self.loss / (1 - self.loss) > self.burst:
-            raise IiobsError(f"{self.LABEL} loss {self.loss} needs bursts of at least "
+            raise ConfigError(f"{self.LABEL} loss {self.loss} needs bursts of at least "
                              f"{self.loss / (1 - self.loss):.3g} packets, got {self.burst}")
 
     @property
@@ -193,10 +198,10 @@ class Realism:
 
     def __post_init__(self) -> None:
         if not (isinstance(self.seed, int) and not isinstance(self.seed, bool) and self.seed >= 0):
-            raise IiobsError(f"[realism] seed must be an integer >= 0, got {self.seed!r}")
+            raise ConfigError(f"[realism] seed must be an integer >= 0, got {self.seed!r}")
         if not (self.model_friction is None or self.model_friction == "plant"
                 or isinstance(self.model_friction, FrictionSpec)):
-            raise IiobsError("[realism] model_friction must be 'none', 'plant' or a friction "
+            raise ConfigError("[realism] model_friction must be 'none', 'plant' or a friction "
                              f"table, got {self.model_friction!r}")
 
     @property
@@ -243,20 +248,12 @@ def _build(cls, table: dict, where: str, source: str):
     names = [f.name for f in fields(cls)]
     unknown = sorted(set(table) - set(names))
     if unknown:
-        raise IiobsError(f"{source}: unknown key '{unknown[0]}' in [{where}] "
+        raise ConfigError(f"{source}: unknown key '{unknown[0]}' in [{where}] "
                          f"(allowed: {', '.join(names)})")
     try:
         return cls(**table)
     except IiobsError as exc:
-        raise IiobsError(f"{source}: {exc}") from None
-
-
-def plant_only_table(preset: str, seed: int = 0) -> dict:
-    """A [realism] table with ``preset``'s plant errors and friction but ideal sensors and
-    channels: what the compiled lockstep loop (iiobs.lockstep) runs."""
-    return {"preset": preset, "seed": seed,
-            "sensor": {f.name: f.default for f in fields(SensorSpec)},
-            "channel": {f.name: f.default for f in fields(ChannelSpec)}}
+        raise ConfigError(f"{source}: {exc}") from None
 
 
 def realism_from_table(table: dict | None, source: str = "realism") -> Realism:
@@ -265,19 +262,19 @@ def realism_from_table(table: dict | None, source: str = "realism") -> Realism:
     table = dict(table or {})
     preset = table.pop("preset", "ideal")
     if preset not in PRESETS:
-        raise IiobsError(f"{source}: unknown realism preset '{preset}' (choose from "
+        raise ConfigError(f"{source}: unknown realism preset '{preset}' (choose from "
                          f"{', '.join(PRESET_NAMES)})")
     base = PRESETS[preset]
     allowed = {"seed", "model_friction", *_SECTIONS}
     unknown = sorted(set(table) - allowed)
     if unknown:
-        raise IiobsError(f"{source}: unknown key '{unknown[0]}' in [realism] "
+        raise ConfigError(f"{source}: unknown key '{unknown[0]}' in [realism] "
                          f"(allowed: preset, {', '.join(sorted(allowed))})")
     parts = {}
     for name, cls in _SECTIONS.items():
         given = table.get(name, {})
         if not isinstance(given, dict):
-            raise IiobsError(f"{source}: [realism.{name}] must be a table")
+            raise ConfigError(f"{source}: [realism.{name}] must be a table")
         parts[name] = _build(cls, {**base.get(name, {}), **given}, f"realism.{name}", source)
     mf = table.get("model_friction", "none")
     if isinstance(mf, dict):
@@ -285,11 +282,11 @@ def realism_from_table(table: dict | None, source: str = "realism") -> Realism:
     elif mf == "none":
         mf = None
     elif mf != "plant":
-        raise IiobsError(f"{source}: [realism] model_friction = {mf!r} must be 'none', 'plant' "
+        raise ConfigError(f"{source}: [realism] model_friction = {mf!r} must be 'none', 'plant' "
                          "or a friction table")
     seed = table.get("seed", 0)
     try:
         return Realism(preset=preset, seed=seed, model_friction=mf, **parts)
     except IiobsError as exc:
-        raise IiobsError(f"{source}: {exc}") from None
+        raise ConfigError(f"{source}: {exc}") from None
 

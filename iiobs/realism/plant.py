@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from ..errors import IiobsError
+from ..errors import ModelError
 from ..friction import FrictionModel
 from ..robot import Robot
 from .config import FrictionSpec, PlantSpec, Realism, stream
@@ -48,7 +48,7 @@ def perturbed_plant(robot: Robot, spec: PlantSpec, rng: np.random.Generator) -> 
     plant = Robot(model, f"{robot.name} (plant)", robot.urdf,
                   robot.configuration(robot.q_reference), frame=robot.frame)
     if not np.all(np.linalg.eigvalsh(plant.mass_matrix(robot.q_reference)) > 0):
-        raise IiobsError(f"{robot.name}: the perturbed plant's M(q) is not positive definite")
+        raise ModelError(f"{robot.name}: the perturbed plant's M(q) is not positive definite")
     return plant
 
 

@@ -2,8 +2,8 @@
 cluster, resumable, aggregated over seeds."""
 
 from .grid import Point, Sweep, load_sweep, parse_sweep
-from .runner import run_sweep, simulate_point, simulate_points
+from .runner import run_sweep, simulate_points
 from .summary import aggregate, write_summary
 
 __all__ = ["Point", "Sweep", "aggregate", "load_sweep", "parse_sweep", "run_sweep",
-           "simulate_point", "simulate_points", "write_summary"]
+           "simulate_points", "write_summary"]

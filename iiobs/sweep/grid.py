@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..errors import IiobsError
+from ..errors import ConfigError, IiobsError
 from ..estimators import KINDS
 from ..scenario import arm_scenario, load_scenario, paper_scenario, parse_scenario, scenario_data
 from ..schema import read_toml
@@ -130,31 +130,31 @@ def parse_sweep(data: dict, source: str, folder: Path = Path(".")) -> Sweep:
                "group_by"}
     unknown = set(data) - allowed
     if unknown:
-        raise IiobsError(f"{source}: unknown key(s) {', '.join(sorted(unknown))} (allowed: "
+        raise ConfigError(f"{source}: unknown key(s) {', '.join(sorted(unknown))} (allowed: "
                          f"{', '.join(sorted(allowed))})")
     axes = data.get("axes")
     if not isinstance(axes, dict) or not axes:
-        raise IiobsError(f"{source}: [axes] must name at least one axis (e.g. seed = [0, 1])")
+        raise ConfigError(f"{source}: [axes] must name at least one axis (e.g. seed = [0, 1])")
     for axis, values in axes.items():
         if not isinstance(values, list) or not values:
-            raise IiobsError(f"{source}: axis '{axis}' must be a non-empty list, got {values!r}")
+            raise ConfigError(f"{source}: axis '{axis}' must be a non-empty list, got {values!r}")
         if len(set(map(json.dumps, values))) != len(values):
-            raise IiobsError(f"{source}: axis '{axis}' repeats a value")
+            raise ConfigError(f"{source}: axis '{axis}' repeats a value")
     duration = data.get("duration")
     if duration is not None and not (isinstance(duration, (int, float)) and duration > 0):
-        raise IiobsError(f"{source}: duration must be a number > 0 (s), got {duration!r}")
+        raise ConfigError(f"{source}: duration must be a number > 0 (s), got {duration!r}")
     metrics = tuple(data.get("metrics", DEFAULT_METRICS))
     bad = [m for m in metrics if m not in METRICS]
     if bad:
-        raise IiobsError(f"{source}: unknown metric(s) {', '.join(bad)} (choose from "
+        raise ConfigError(f"{source}: unknown metric(s) {', '.join(bad)} (choose from "
                          f"{', '.join(METRICS)})")
     default_estimator = data.get("estimator", "observer")
     if default_estimator not in KINDS:
-        raise IiobsError(f"{source}: estimator {default_estimator!r} is not one of "
+        raise ConfigError(f"{source}: estimator {default_estimator!r} is not one of "
                          f"{', '.join(KINDS)}")
     base = data.get("base", {})
     if not isinstance(base, dict):
-        raise IiobsError(f"{source}: [base] must be a table of scenario keys")
+        raise ConfigError(f"{source}: [base] must be a table of scenario keys")
     base = dict(base)
     base_file = base.pop("scenario", None)
     knobs_doc = None
@@ -168,7 +168,7 @@ def parse_sweep(data: dict, source: str, folder: Path = Path(".")) -> Sweep:
     group_by = tuple(data.get("group_by", [a for a in axes if a != "seed"]))
     for axis in group_by:
         if axis not in axes:
-            raise IiobsError(f"{source}: group_by names '{axis}', which is not an axis")
+            raise ConfigError(f"{source}: group_by names '{axis}', which is not an axis")
     flat = _flatten(base)
     _check_axes(axes, base_file, flat, default_estimator, duration, knobs_doc, source, folder)
     points = [_point(dict(zip(axes, combo)), base_file, flat, default_estimator, duration,
@@ -176,7 +176,7 @@ def parse_sweep(data: dict, source: str, folder: Path = Path(".")) -> Sweep:
     seen: dict[str, dict] = {}
     for point in points:
         if point.key in seen:
-            raise IiobsError(f"{source}: points {seen[point.key]} and {point.values} would share "
+            raise ConfigError(f"{source}: points {seen[point.key]} and {point.values} would share "
                              f"the result file {point.key}.json (values that differ only in "
                              "their folder or punctuation): rename one")
         seen[point.key] = point.values
@@ -203,7 +203,7 @@ def _check_axes(axes, base_file, base, estimator, duration, knobs_doc, source, f
                         load_robot(rob["master"], locked_joints=rob.get("locked_joints", []),
                                    chain=rob.get("chain"), frame=rob.get("frame"))
             except IiobsError as exc:
-                raise IiobsError(f"{source}: axis {axis} = {value!r}: {exc}") from None
+                raise ConfigError(f"{source}: axis {axis} = {value!r}: {exc}") from None
 
 
 def _knobs_document(path: Path, load_tuned) -> dict:
@@ -235,7 +235,7 @@ def _point(values: dict, base_file, base: dict, estimator: str, duration, knobs_
     for axis, value in values.items():
         if axis == "estimator":
             if value not in KINDS:
-                raise IiobsError(f"not one of {', '.join(KINDS)}")
+                raise ConfigError(f"not one of {', '.join(KINDS)}")
             estimator = value
         elif axis == "realism":
             table["realism"]["preset"] = value
@@ -258,11 +258,11 @@ def _knobs_for(doc: dict, values: dict, table: dict, source: str) -> dict:
     preset = table["realism"].get("preset", "ideal")
     per_robot = doc.get(robot, doc.get("*"))
     if not isinstance(per_robot, dict):
-        raise IiobsError(f"{source}: knobs_from {doc.get('path', '')} has no knobs for robot "
+        raise ConfigError(f"{source}: knobs_from {doc.get('path', '')} has no knobs for robot "
                          f"'{robot}'")
     tuned = per_robot.get(preset, per_robot.get("*"))
     if not isinstance(tuned, dict) or "knobs" not in tuned:
-        raise IiobsError(f"{source}: knobs_from {doc.get('path', '')} has no knobs for "
+        raise ConfigError(f"{source}: knobs_from {doc.get('path', '')} has no knobs for "
                          f"{robot} under realism '{preset}'")
     scenario = parse_scenario(copy.deepcopy(table), source)
     return tuned_knobs(tuned, f"{source}: knobs_from", scenario)

@@ -4,7 +4,8 @@ Each finished point is written atomically to ``DIR/runs/<key>.json`` (with its f
 and a digest of it) by the process that submitted it, as soon as it ends; a rerun skips points
 whose file holds the same digest, so an interrupted or extended sweep does only what is
 missing. A point that fails (a diverged run, a scenario its robot refuses) is recorded with its
-one-line reason and the others go on. A point's result depends only on its scenario (every
+one-line reason and the others go on; a run that diverged is recorded as
+diverged, with the time, side and joint. A point's result depends only on its scenario (every
 random draw is seeded from it), so every executor gives the same numbers, bit for bit.
 """
 
@@ -21,14 +22,14 @@ from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
 
-from ..errors import IiobsError
+from ..errors import ConfigError, IiobsError
 from ..schema import json_default
 from .grid import METRICS, Point, Sweep
 
 
 def simulate_points(tasks: list[dict], setups: list | None = None) -> list[tuple[dict, object]]:
     """Run points in this process: for each, (its result document, the run or None). Points
-    that share an arm pair and a timing run in compiled lockstep batches
+    that share a timing run in shared calls of the engine
     (:func:`iiobs.scenario.run_prepared`), each with the result it gets alone. ``setups``: the
     points' scenarios already resolved (by a caller that resolved them to check them first),
     else each is parsed and resolved here."""
@@ -60,7 +61,7 @@ def simulate_points(tasks: list[dict], setups: list | None = None) -> list[tuple
             raise KeyboardInterrupt
         m = run.metrics
         docs[i]["metrics"] = {k: m.get(k) for k in METRICS}
-        docs[i]["status"] = "ok" if run.diverged is None else "failed"
+        docs[i]["status"] = "ok" if run.diverged is None else "diverged"
         docs[i]["reason"] = None if run.diverged is None else f"diverged at {run.diverged}"
         docs[i]["timing"] = {"wall_s": m["wall_s"], "realtime_factor": m["realtime_factor"],
                              "engine": run.info["engine"]}
@@ -71,48 +72,9 @@ def simulate_points(tasks: list[dict], setups: list | None = None) -> list[tuple
     return [(doc, runs.get(i)) for i, doc in enumerate(docs)]
 
 
-def simulate_point(task: dict, setup=None):
-    """One point: (its result document, the run or None); see :func:`simulate_points`."""
-    return simulate_points([task], None if setup is None else [setup])[0]
-
-
 def run_points(tasks: list[dict]) -> list[dict]:
-    """A worker's task, a batch of points: their documents (the runs stay in the worker)."""
+    """A worker's task, points to run: their documents (the runs stay in the worker)."""
     return [doc for doc, _ in simulate_points(tasks)]
-
-
-#: Points per batch at most: a worker returns a batch's results when all of it is done.
-BATCH = 64
-
-
-def batches(todo: list[Point], workers: int) -> list[list[Point]]:
-    """The points to run, in batches of one arm pair, timing and duration whose sensors and
-    channels are ideal (what the compiled lockstep loop runs), spread over ``workers``;
-    every other point alone."""
-    from ..lockstep import realism_supported
-    from ..scenario import parse_scenario
-
-    groups: dict[str, list[Point]] = {}
-    for i, point in enumerate(todo):
-        task = point.task()
-        try:
-            sc = parse_scenario(copy.deepcopy(task["scenario"]), task["source"])
-            alone = not realism_supported(sc.realism)
-        except IiobsError:
-            alone = True  # it fails on its own, with its reason
-        if alone:
-            groups[f"alone {i}"] = [point]
-            continue
-        ctl = sc["control"]
-        key = json.dumps([sc["robots"], ctl["rate_hz"], ctl["plant_dt"], ctl["integrator"],
-                          ctl["log_every"], task["duration"]], sort_keys=True,
-                         default=json_default)
-        groups.setdefault(key, []).append(point)
-    out = []
-    for members in groups.values():
-        size = min(BATCH, max(1, -(-len(members) // workers)))
-        out += [members[i:i + size] for i in range(0, len(members), size)]
-    return out
 
 
 def result_path(out: Path, point: Point) -> Path:
@@ -144,6 +106,7 @@ class Progress:
     total: int
     done: int = 0
     failed: int = 0
+    diverged: int = 0
     ran: int = 0
     start: float = 0.0
     enabled: bool = True
@@ -154,13 +117,15 @@ class Progress:
     def update(self, doc: dict) -> None:
         self.done += 1
         self.ran += 1
-        self.failed += doc["status"] != "ok"
+        self.failed += doc["status"] == "failed"
+        self.diverged += doc["status"] == "diverged"
         if not self.enabled:
             return
         minutes = (time.perf_counter() - self.start) / 60
         rate = self.ran / minutes if minutes > 0 else float("inf")
         left = (self.total - self.done) / rate if rate > 0 else float("inf")
-        line = (f"sweep: {self.done}/{self.total} done ({self.failed} failed), "
+        line = (f"sweep: {self.done}/{self.total} done ({self.diverged} diverged, "
+                f"{self.failed} failed), "
                 f"{rate:.3g} points/min, about {left:.2g} min left  [{doc['key']}: "
                 f"{doc['status']}]")
         end = "" if sys.stderr.isatty() and self.done < self.total else "\n"
@@ -187,7 +152,9 @@ def run_sweep(sweep: Sweep, out: str | Path, workers: int | None = None,
         track.update(doc)
 
     if todo:
-        work = batches(todo, 1 if dask is None and workers == 1 else workers)
+        # a point per task: each is written as soon as it ends (a run gains nothing from
+        # sharing a call of the engine with others)
+        work = [[point] for point in todo]
         if dask is not None:
             _run_dask(work, dask, workers, finished)
         elif workers == 1:
@@ -200,7 +167,7 @@ def run_sweep(sweep: Sweep, out: str | Path, workers: int | None = None,
 
 
 def _run_pool(work: list[list[Point]], workers: int, finished) -> None:
-    # spawn, not fork: a forked child inherits the parent's BLAS and numba threads' state
+    # spawn, not fork: a forked child inherits the parent's BLAS threads' state
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"))
     try:
         pending = {pool.submit(run_points, [p.task() for p in batch]) for batch in work}
@@ -218,7 +185,7 @@ def _run_dask(work: list[list[Point]], address: str, workers: int, finished) -> 
     try:
         from distributed import Client, LocalCluster, as_completed
     except ImportError:
-        raise IiobsError("--dask needs the 'distributed' package (pip install "
+        raise ConfigError("--dask needs the 'distributed' package (pip install "
                          "'iiobs[dask]')") from None
     cluster = None
     try:
@@ -229,7 +196,7 @@ def _run_dask(work: list[list[Point]], address: str, workers: int, finished) -> 
         else:
             client = Client(address, timeout="10s")
     except OSError as exc:
-        raise IiobsError(f"--dask {address}: cannot reach the scheduler ({exc})") from None
+        raise ConfigError(f"--dask {address}: cannot reach the scheduler ({exc})") from None
     try:
         futures = [client.submit(run_points, [p.task() for p in batch],
                                  key=f"iiobs-{batch[0].key}-{batch[0].digest}-{len(batch)}",

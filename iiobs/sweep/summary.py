@@ -2,7 +2,7 @@
 
 For each group (the values of every axis but ``seed``, or the sweep's ``group_by``) and
 metric: the number of finished points, mean, standard deviation and the 95 % interval of the
-mean (Student's t over the seeds); failed points are counted per group, never averaged.
+mean (Student's t over the seeds); diverged and failed points are counted per group, never averaged.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from scipy import stats
 
 from .grid import Sweep
 
-SUMMARY_COLUMNS = ("n", "failed", "mean", "std", "ci95_low", "ci95_high")
+SUMMARY_COLUMNS = ("n", "diverged", "failed", "mean", "std", "ci95_low", "ci95_high")
 
 
 def aggregate(sweep: Sweep, results: list[dict]) -> list[dict]:
@@ -32,7 +32,8 @@ def aggregate(sweep: Sweep, results: list[dict]) -> list[dict]:
             values = np.array([d["metrics"][metric] for d in ok
                                if d["metrics"].get(metric) is not None], float)
             row = dict(zip(sweep.group_by, key), metric=metric, n=int(values.size),
-                       failed=len(docs) - len(ok))
+                       diverged=sum(d["status"] == "diverged" for d in docs),
+                       failed=sum(d["status"] == "failed" for d in docs))
             row.update(_interval(values))
             rows.append(row)
     return rows
@@ -68,27 +69,32 @@ def write_summary(sweep: Sweep, results: list[dict], out: str | Path) -> list[Pa
         writer = csv.DictWriter(fh, fieldnames=columns)
         writer.writeheader()
         writer.writerows(rows)
-    failed = [d for d in results if d["status"] != "ok"]
+    diverged = [d for d in results if d["status"] == "diverged"]
+    failed = [d for d in results if d["status"] == "failed"]
     lines = [f"# Sweep {sweep.name}", "",
-             f"{len(results)} points ({len(failed)} failed) from `{sweep.source}`; axes: "
+             f"{len(results)} points ({len(diverged)} diverged, {len(failed)} failed) from "
+             f"`{sweep.source}`; axes: "
              + "; ".join(f"{a} ({len(v)})" for a, v in sweep.axes.items())
              + ". Mean, standard deviation and 95 % interval of the mean over the points of "
                "each group (Student's t).", ""]
     for metric in sweep.metrics:
         lines += [f"## {metric}", "",
-                  "| " + " | ".join((*sweep.group_by, "n", "failed", "mean", "std", "95 % interval"))
-                  + " |", "|" + "---|" * (len(sweep.group_by) + 5)]
+                  "| " + " | ".join((*sweep.group_by, "n", "diverged", "failed", "mean", "std",
+                                     "95 % interval"))
+                  + " |", "|" + "---|" * (len(sweep.group_by) + 6)]
         for r in (r for r in rows if r["metric"] == metric):
             ci = ("" if r["ci95_low"] is None
                   else f"[{_fmt(r['ci95_low'])}, {_fmt(r['ci95_high'])}]")
             lines.append("| " + " | ".join([*(_fmt(r[a]) for a in sweep.group_by), str(r["n"]),
-                                            str(r["failed"]), _fmt(r["mean"]), _fmt(r["std"]),
+                                            str(r["diverged"]), str(r["failed"]),
+                                            _fmt(r["mean"]), _fmt(r["std"]),
                                             ci]) + " |")
         lines.append("")
-    if failed:
-        lines += ["## Failed points", ""]
-        lines += [f"- `{d['key']}`: {d['reason']}" for d in failed]
-        lines.append("")
+    for title, docs in (("Diverged points", diverged), ("Failed points", failed)):
+        if docs:
+            lines += [f"## {title}", ""]
+            lines += [f"- `{d['key']}`: {d['reason']}" for d in docs]
+            lines.append("")
     md_path = out / "summary.md"
     md_path.write_text("\n".join(lines))
     return [csv_path, md_path, *figures(sweep, rows, out)]
@@ -114,6 +120,8 @@ def figures(sweep: Sweep, rows: list[dict], out: Path) -> list[Path]:
     xs = sweep.axes[x_axis]
     paths = []
     for metric in sweep.metrics:
+        # a log scale only where there is something positive to show on it
+        positive = any((r["mean"] or 0) > 0 for r in rows if r["metric"] == metric)
         fig, grid = plt.subplots(1, len(panels), figsize=(4.5 * len(panels), 4), squeeze=False)
         for ax, pv in zip(grid[0], panels):
             for i, hv in enumerate(sweep.axes[hue] if hue else [None]):
@@ -134,7 +142,7 @@ def figures(sweep: Sweep, rows: list[dict], out: Path) -> list[Path]:
             ax.set_xlabel(x_axis)
             ax.set_title(f"{panel} {pv}" if panel else sweep.name, fontsize=10)
             ax.grid(alpha=0.3)
-            if metric.startswith("est_error"):
+            if metric.startswith("est_error") and positive:
                 ax.set_yscale("log")
         grid[0][0].set_ylabel(metric)
         grid[0][-1].legend(fontsize=7)

@@ -1,4 +1,5 @@
-"""P+d control over delayed positions (paper Eq. 4) and its gain condition (Eq. 14).
+"""P+d control over delayed positions (paper Eq. 4) and its gain condition (Eq. 14); the
+torque itself is computed by the engine (iiobs/native/run.cpp, ``Run::act``).
 
     tau_i = -p (q_i - q_j(t - d_j(t))) - k_i qdot_hat_i + g_i(q_i),   i, j in {m, s}
     Eq. 14:  k_i >= dbar_i omega_i + dbar_j p^2 / (4 omega_j) + k_i / alpha_i,   alpha_i > 1
@@ -15,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import IiobsError
+from ..errors import ConfigError
 
 
 def _gain(name: str, value, nv: int) -> np.ndarray:
@@ -23,7 +24,7 @@ def _gain(name: str, value, nv: int) -> np.ndarray:
     if arr.ndim == 0:
         arr = np.full(nv, float(arr))
     if arr.shape != (nv,) or not np.all(np.isfinite(arr)) or np.any(arr < 0):
-        raise IiobsError(f"gain {name} must be a non-negative number or {nv} of them, got {value!r}")
+        raise ConfigError(f"gain {name} must be a non-negative number or {nv} of them, got {value!r}")
     return arr
 
 
@@ -47,11 +48,11 @@ class PDGains:
         for name in ("omega_master", "omega_slave"):
             v = np.asarray(getattr(self, name), float)
             if not (np.all(np.isfinite(v)) and np.all(v > 0)):
-                raise IiobsError(f"{name} must be > 0, got {getattr(self, name)!r}")
+                raise ConfigError(f"{name} must be > 0, got {getattr(self, name)!r}")
         for name in ("alpha_master", "alpha_slave"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 1):
-                raise IiobsError(f"{name} must be > 1 (paper Eq. 6), got {v!r}")
+                raise ConfigError(f"{name} must be > 1 (paper Eq. 6), got {v!r}")
 
     def vectors(self, nv: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(p, k_master, k_slave) as per-joint arrays of size nv."""
@@ -110,13 +111,3 @@ def design_damping(
     base_m = dbar_master * wm + dbar_slave * p**2 / (4 * ws)
     base_s = dbar_slave * ws + dbar_master * p**2 / (4 * wm)
     return base_m / (1 - 1 / alpha_master), base_s / (1 - 1 / alpha_slave)
-
-
-def pd_torque(out: np.ndarray, q: np.ndarray, qdot_hat: np.ndarray, q_remote_delayed: np.ndarray,
-              p: np.ndarray, k: np.ndarray, gravity: np.ndarray) -> np.ndarray:
-    """Eq. 4 into ``out``: -p (q - q_remote(t - d)) - k qdot_hat + g(q) (N m)."""
-    np.subtract(q, q_remote_delayed, out=out)
-    out *= -p
-    out -= k * qdot_hat
-    out += gravity
-    return out

@@ -1,44 +1,44 @@
-"""Time-varying communication delays (paper A1) and the channels that apply them.
-
-A profile gives d(t) (s) with 0 <= d(t) <= dbar and t - d(t) non-decreasing (a signal never
-arrives before one sent earlier). A channel stores timestamped samples and returns the signal as
-seen at time t, i.e. at t - d(t), linearly interpolated, holding its initial value before the
-first sample.
+"""Time-varying communication delays (paper A1): a profile gives d(t) (s) with 0 <= d(t) <= dbar
+and t - d(t) non-decreasing (a signal never arrives before one sent earlier). The channels that
+apply them are in :mod:`iiobs.teleop.channel`.
 """
 
 from __future__ import annotations
 
 import csv
 import math
-from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from .errors import IiobsError
+from ..errors import ConfigError
 
 
 class DelayProfile:
-    """d(t) in seconds; subclasses set ``dbar`` and validate themselves on construction."""
+    """d(t) in seconds; subclasses set ``dbar``, validate themselves on construction, and give
+    d either for an array of times (:meth:`values`, as the built-in profiles do) or for one
+    time (``__call__``)."""
 
     dbar: float
 
     def __call__(self, t: float) -> float:
-        raise NotImplementedError
+        if type(self).values is DelayProfile.values:
+            raise NotImplementedError(f"{type(self).__name__} defines neither __call__ nor values")
+        return float(self.values(np.array([float(t)]))[0])
 
     def values(self, ts: np.ndarray) -> np.ndarray:
-        """d at each of the times ``ts`` (s): the compiled loop's delays for a block of steps."""
+        """d at each of the times ``ts`` (s): the engine's delays for a chunk of steps."""
         return np.array([self(t) for t in ts], float)
 
     def check(self, duration: float, dt: float = 1e-3) -> None:
         """Sample d on [0, duration] and raise, saying where, if A1 or causality fails."""
         ts = np.arange(0.0, duration + dt / 2, dt)
-        ds = np.array([self(t) for t in ts])
+        ds = self.values(ts)
         bad = np.flatnonzero((ds < -1e-12) | (ds > self.dbar + 1e-12) | ~np.isfinite(ds))
         if bad.size:
             i = bad[0]
-            raise IiobsError(
+            raise ConfigError(
                 f"{self.describe()}: d({ts[i]:.4g} s) = {ds[i]:.6g} s is outside [0, dbar = "
                 f"{self.dbar:.6g}]"
             )
@@ -46,7 +46,7 @@ class DelayProfile:
         back = np.flatnonzero(np.diff(arrival) < -1e-12)
         if back.size:
             i = back[0]
-            raise IiobsError(
+            raise ConfigError(
                 f"{self.describe()}: t - d(t) runs backwards between t = {ts[i]:.4g} s and "
                 f"{ts[i + 1]:.4g} s (d grows faster than time)"
             )
@@ -59,7 +59,7 @@ def _positive(name: str, value: float, allow_zero: bool = True) -> float:
     ok = value >= 0 if allow_zero else value > 0
     if not (isinstance(value, (int, float)) and math.isfinite(value) and ok):
         rule = ">= 0" if allow_zero else "> 0"
-        raise IiobsError(f"delay {name} must be a finite number {rule}, got {value!r}")
+        raise ConfigError(f"delay {name} must be a finite number {rule}, got {value!r}")
     return float(value)
 
 
@@ -74,9 +74,6 @@ class ConstantDelay(DelayProfile):
 
     @property
     def dbar(self) -> float:
-        return self.delay
-
-    def __call__(self, t: float) -> float:
         return self.delay
 
     def values(self, ts: np.ndarray) -> np.ndarray:
@@ -101,12 +98,12 @@ class SinusoidalDelay(DelayProfile):
         _positive("amplitude", self.amplitude)
         _positive("frequency_hz", self.frequency_hz)
         if self.amplitude > self.mean:
-            raise IiobsError(
+            raise ConfigError(
                 f"{self.describe()}: amplitude {self.amplitude} > mean {self.mean} makes d < 0"
             )
         slope = 2 * math.pi * self.frequency_hz * self.amplitude
         if slope > 1.0:
-            raise IiobsError(
+            raise ConfigError(
                 f"{self.describe()}: max d'(t) = 2 pi f A = {slope:.3g} > 1, so t - d(t) "
                 "runs backwards"
             )
@@ -114,11 +111,6 @@ class SinusoidalDelay(DelayProfile):
     @property
     def dbar(self) -> float:
         return self.mean + self.amplitude
-
-    def __call__(self, t: float) -> float:
-        return self.mean + self.amplitude * math.sin(
-            2 * math.pi * self.frequency_hz * t + self.phase
-        )
 
     def values(self, ts: np.ndarray) -> np.ndarray:
         return self.mean + self.amplitude * np.sin(
@@ -143,17 +135,17 @@ class JitterDelay(DelayProfile):
         self.amplitude = _positive("amplitude", amplitude)
         self.bandwidth_hz = _positive("bandwidth_hz", bandwidth_hz, allow_zero=False)
         if self.amplitude > self.mean:
-            raise IiobsError(
+            raise ConfigError(
                 f"jitter delay: amplitude {amplitude} > mean {mean} would make d < 0"
             )
         slope = 2 * math.pi * self.bandwidth_hz * self.amplitude
         if slope >= 1.0:
-            raise IiobsError(
+            raise ConfigError(
                 f"jitter delay: 2 pi bandwidth amplitude = {slope:.3g} >= 1, so t - d(t) "
                 "could run backwards; lower the bandwidth or the amplitude"
             )
         if not (isinstance(components, int) and components >= 1):
-            raise IiobsError(f"jitter delay: components must be a positive integer, got {components!r}")
+            raise ConfigError(f"jitter delay: components must be a positive integer, got {components!r}")
         rng = np.random.default_rng(seed)
         self._w = 2 * math.pi * rng.uniform(0.1, 1.0, components) * self.bandwidth_hz
         self._phase = rng.uniform(0, 2 * math.pi, components)
@@ -164,9 +156,6 @@ class JitterDelay(DelayProfile):
     @property
     def dbar(self) -> float:
         return self.mean + self.amplitude
-
-    def __call__(self, t: float) -> float:
-        return self.mean + float(self._a @ np.sin(self._w * t + self._phase))
 
     def values(self, ts: np.ndarray) -> np.ndarray:
         return self.mean + np.sin(np.outer(ts, self._w) + self._phase) @ self._a
@@ -183,18 +172,18 @@ class TraceDelay(DelayProfile):
         t = np.asarray(times, float)
         d = np.asarray(delays, float)
         if t.ndim != 1 or t.shape != d.shape or t.size < 1:
-            raise IiobsError(f"{name}: times and delays must be equal-length 1-D lists")
+            raise ConfigError(f"{name}: times and delays must be equal-length 1-D lists")
         for i in range(t.size):
             if not (math.isfinite(t[i]) and math.isfinite(d[i])):
-                raise IiobsError(f"{name}: point {i + 1} ({t[i]}, {d[i]}) is not finite")
+                raise ConfigError(f"{name}: point {i + 1} ({t[i]}, {d[i]}) is not finite")
             if d[i] < 0:
-                raise IiobsError(f"{name}: point {i + 1}: delay {d[i]} s at t = {t[i]} s is negative")
+                raise ConfigError(f"{name}: point {i + 1}: delay {d[i]} s at t = {t[i]} s is negative")
             if i and t[i] <= t[i - 1]:
-                raise IiobsError(
+                raise ConfigError(
                     f"{name}: point {i + 1}: times must increase ({t[i - 1]} then {t[i]})"
                 )
             if i and d[i] - d[i - 1] > t[i] - t[i - 1]:
-                raise IiobsError(
+                raise ConfigError(
                     f"{name}: between t = {t[i - 1]} s and {t[i]} s the delay grows faster than "
                     "time, so t - d(t) runs backwards"
                 )
@@ -206,7 +195,7 @@ class TraceDelay(DelayProfile):
         """Read rows ``time, delay`` (seconds); a header row is skipped."""
         path = Path(path)
         if not path.is_file():
-            raise IiobsError(f"{path}: no such delay trace file")
+            raise ConfigError(f"{path}: no such delay trace file")
         times, delays = [], []
         with path.open(newline="") as fh:
             for lineno, row in enumerate(csv.reader(fh), start=1):
@@ -217,71 +206,17 @@ class TraceDelay(DelayProfile):
                 except (ValueError, IndexError):
                     if lineno == 1:
                         continue  # header
-                    raise IiobsError(
+                    raise ConfigError(
                         f"{path}:{lineno}: expected 'time, delay' numbers, got {row!r}"
                     ) from None
                 times.append(t)
                 delays.append(d)
         if not times:
-            raise IiobsError(f"{path}: no (time, delay) rows")
+            raise ConfigError(f"{path}: no (time, delay) rows")
         return cls(times, delays, name=str(path))
-
-    def __call__(self, t: float) -> float:
-        return float(np.interp(t, self._t, self._d))
 
     def values(self, ts: np.ndarray) -> np.ndarray:
         return np.interp(ts, self._t, self._d)
 
     def describe(self) -> str:
         return self.name
-
-
-class DelayChannel:
-    """A one-way link: ``send(t, x)`` at the sender, ``receive(t)`` = x(t - d(t)) at the receiver.
-
-    Samples are linearly interpolated; before the first sample the ``initial`` value is held,
-    after the newest the newest is held. Only samples that a later ``receive`` can still need
-    are kept (queries never go back in time), so memory stays bounded on long runs.
-    """
-
-    def __init__(self, profile: DelayProfile, initial) -> None:
-        if not isinstance(profile, DelayProfile):
-            raise IiobsError(f"profile must be a DelayProfile, got {type(profile).__name__}")
-        self.profile = profile
-        self.initial = np.array(initial, float)
-        self._times: deque[float] = deque()
-        self._values: deque[np.ndarray] = deque()
-        self._last_query = -math.inf
-        self.last_delay = profile(0.0)
-
-    def __len__(self) -> int:
-        return len(self._times)
-
-    def send(self, t: float, value) -> None:
-        if self._times and t <= self._times[-1]:
-            raise IiobsError(f"channel: samples must be sent in time order ({t} after "
-                             f"{self._times[-1]})")
-        self._times.append(float(t))
-        self._values.append(np.array(value, float))
-
-    def receive(self, t: float) -> np.ndarray:
-        """The signal as seen at ``t``: sent at t - d(t). Returns a fresh array."""
-        d = self.profile(t)
-        self.last_delay = d
-        tq = t - d
-        if tq < self._last_query - 1e-12:
-            raise IiobsError(
-                f"channel: t - d(t) went back in time at t = {t} s ({tq} < {self._last_query})"
-            )
-        self._last_query = tq
-        times, values = self._times, self._values
-        while len(times) >= 2 and times[1] <= tq:
-            times.popleft()
-            values.popleft()
-        if not times or tq < times[0]:
-            return self.initial.copy()
-        if len(times) == 1:
-            return values[0].copy()
-        t0, t1 = times[0], times[1]
-        w = (tq - t0) / (t1 - t0)
-        return values[0] + w * (values[1] - values[0])

@@ -1,0 +1,232 @@
+// iiobs's engine: every piece of the teleoperation simulation, written once.
+//
+// Components (friction, estimators, sensors, channels, runs) are C++ objects behind a C ABI
+// (api.cpp). Each declares its parameters and its state once, by name, in its constructor
+// (Component::param / Component::state); Python sets and reads them by those names. Random
+// numbers never come from here: the owner of a component draws them from seeded streams and
+// fills the component's buffers, one row per control step, so that every driver of the same
+// run consumes the same numbers.
+//
+// Pinocchio is reached only through the functions of pinocchio_calls.cpp, on coordinates in
+// R^nv (continuous joints as unwrapped angles), so that these files compile without its headers.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <functional>
+#include <limits>
+#include <string>
+#include <vector>
+
+extern "C" {
+std::int64_t iiobs_model_nv(std::int64_t h);
+void iiobs_aba(std::int64_t h, const double* q, const double* v, const double* tau, double* a);
+void iiobs_rnea(std::int64_t h, const double* q, const double* v, const double* a, double* tau);
+void iiobs_gravity(std::int64_t h, const double* q, double* g);
+void iiobs_crba(std::int64_t h, const double* q, double* m);
+void iiobs_frame_jacobian(std::int64_t h, const double* q, std::int64_t frame, double* jac,
+                          double* position);
+void iiobs_frame_position(std::int64_t h, const double* q, std::int64_t frame, double* position);
+}
+
+namespace iiobs {
+
+using Vec = std::vector<double>;
+constexpr double NaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double Inf = std::numeric_limits<double>::infinity();
+
+// Named parameters (settable) and state (readable, writable through a view) of an object.
+struct Component {
+  struct Entry {
+    std::string name;
+    std::function<double*()> data;
+    std::function<std::int64_t()> size;
+    bool settable;
+    std::int64_t required;  // settable size: -1 any, else exactly this
+    std::function<void(std::int64_t)> resize;
+  };
+  std::vector<Entry> entries;
+  std::vector<Component*> parts;  // attached components (not owned)
+
+  virtual ~Component() = default;
+  virtual const char* type() const = 0;
+  virtual std::string check() const { return ""; }  // a settings error, "" when fine
+
+  void param(const char* name, double* x);
+  void param(const char* name, Vec* x, std::int64_t required);
+  void state(const char* name, double* x);
+  void state(const char* name, Vec* x);
+  void state(const char* name, std::function<double*()> data, std::function<std::int64_t()> size);
+  // 0 done; 1 unknown name; 2 wrong size; 3 not settable
+  int set(const std::string& name, const double* v, std::int64_t n);
+  double* view(const std::string& name, std::int64_t* size);
+  std::string names(bool settable) const;
+};
+
+// Joint friction (friction.py): tau_f = -(b v + (Fc + Fs exp(-(v/vs)^2)) tanh(v/ve)).
+struct Friction : Component {
+  std::int64_t n;
+  Vec viscous, coulomb, stiction;
+  double stribeck_velocity = 0.1, smoothing_velocity = 0.05;
+  explicit Friction(std::int64_t nv);
+  const char* type() const override { return "friction"; }
+  void add_torque(const double* v, double* out) const;  // out += tau_f(v)
+};
+
+// ---- estimators ------------------------------------------------------------------------
+// Codes of Estimator::step (0: done). A failed step leaves the state untouched.
+enum EstimatorCode : int {
+  EST_OK = 0, EST_INPUT_NOT_FINITE = 1, EST_MODEL_NOT_FINITE = 2, EST_OVERFLOW = 3,
+  EST_BAD_DT = 5, EST_NEEDS_TRUTH = 6
+};
+
+struct Estimator : Component {
+  std::int64_t n;
+  std::int64_t model;          // Pinocchio handle of the model-based kinds, 0 otherwise
+  const Friction* compensation = nullptr;  // friction the model is told of
+  Vec offset;                  // torque sensor offset the model is told of (empty: none)
+  Vec u_work;
+  double failed_joint = -1;  // the joint at fault of the last failed step, -1 if none
+  Estimator(std::int64_t nv, std::int64_t handle);
+  std::string check() const override;
+  virtual double* xh() = 0;
+  virtual int reset(const double* y0, const double* xh0) = 0;
+  virtual int advance(const double* y, const double* u, double dt, const double* x_true) = 0;
+  // The torque u as the model is told it (friction at the estimate, offset), then advance.
+  int step(const double* y, const double* u, double dt, const double* x_true);
+  // The observer's log values (r, sigma_hat, kx, ks, Vo term); NaN for the other kinds.
+  virtual void observer_log(const double* v, const double* M, double* out5) const;
+};
+
+Estimator* make_estimator(const std::string& kind, std::int64_t nv, std::int64_t handle);
+
+// ---- sensors ---------------------------------------------------------------------------
+// An arm's joint sensors (realism/config.py's SensorSpec). Row r of the random buffers belongs
+// to one control tick: standard normals for position and torque noise and the sampling
+// instant's jitter, and a uniform deciding stale and dropped samples.
+struct Sensor : Component {
+  std::int64_t n;
+  double quantum = 0, position_noise = 0, torque_noise = 0, timing_jitter = 0;
+  double measured = 0, p_drop = 0, p_miss = 0, control_dt = 1e-3;
+  Vec scale, bias;
+  Vec y, u;
+  double last_instant = 0, last_tick = 0;
+  double samples = 0, stale = 0, dropped = 0;
+  double rows = 0;
+  Vec pos_noise, tau_noise, delta, event;
+  explicit Sensor(std::int64_t nv);
+  const char* type() const override { return "sensor"; }
+  void resize_rows(std::int64_t r);
+  const double* start(const double* q, const double* v, std::int64_t row);
+  double read(double t, const double* q, const double* v, std::int64_t row);  // NaN: dropped
+  const double* torque(const double* applied, std::int64_t row);
+ private:
+  void sample(const double* q, const double* v, double delta, std::int64_t row);
+};
+
+// ---- channels --------------------------------------------------------------------------
+// One-way link. Ideal (delay.py's DelayChannel): the signal at t - d(t), linearly interpolated,
+// the initial value before the first sample. Packet (teleop/channel.py's PacketChannel):
+// Gilbert-Elliott loss, per-packet jitter, the receiver holding the newest packet by send time.
+struct Channel : Component {
+  std::int64_t n;
+  bool packet;
+  Vec initial;
+  double last_delay = 0;
+  // ideal: growable ring buffer of (time, value)
+  Vec times, values;
+  std::int64_t head = 0, count = 0;
+  double last_query = -Inf;
+  // packet
+  double loss = 0, burst = 1, jitter = 0, bad = 0;
+  struct Packet { double arrival, sent_at; std::int64_t seq, slot; };
+  std::vector<Packet> queue;  // a min-heap on (arrival, sent_at, seq)
+  std::vector<std::int64_t> free_slots;
+  Vec held;
+  double held_sent_at = -Inf, accepted_at = 0;
+  std::int64_t seq = 0;
+  double sent = 0, lost = 0, reordered = 0, burst_now = 0, bursts = 0, burst_total = 0;
+  double age_sum = 0, age_max = 0, queries = 0, hold_max = 0;
+  // per control tick: the delay d(t) and the two uniforms of a packet
+  double rows = 0;
+  Vec delay, loss_u, jitter_u;
+  Channel(std::int64_t nv, bool is_packet);
+  const char* type() const override { return packet ? "packet_channel" : "delay_channel"; }
+  std::string check() const override;
+  void resize_rows(std::int64_t r);
+  // false: sent out of time order (ideal channel)
+  bool send(double t, const double* y, double d, double u_loss, double u_jitter);
+  // false: t - d went back in time (ideal channel)
+  bool receive(double t, double d, double* out);
+  std::int64_t length() const { return packet ? (std::int64_t)queue.size() : count; }
+ private:
+  bool lose(double u);
+};
+
+// ---- a run -----------------------------------------------------------------------------
+enum RunCode : int { RUNNING = 0, ESTIMATOR_FAILED = 1, BLOWN_UP = 2, CHANNEL_BACKWARDS = 3,
+                     DONE = 4, NOT_READY = 5 };
+enum Interaction : int { NO_INTERACTION = 0, HUMAN = 1, WALL = 2 };
+
+struct Side {
+  std::int64_t robot = 0, plant = 0;  // Pinocchio handles: the controller's model, the plant
+  Estimator* estimator = nullptr;     // null: a Python estimator writes xh_external
+  Sensor* sensor = nullptr;
+  Friction* friction = nullptr;       // the plant's
+  double interaction = NO_INTERACTION, frame = 0;
+  Vec point, normal;                  // wall (3 each)
+  double stiffness = 0, damping = 0;
+  Vec human;                          // rows x substeps x 3 stages x 3: F_h at stage times
+  Vec k;                              // damping gains (nv)
+  Vec q, v, y, tau, u, u_meas, inter, force, pos, xh_external;
+  double dt_told = 0;
+  const double* xh() { return estimator ? estimator->xh() : xh_external.data(); }
+};
+
+struct Run : Component {
+  std::int64_t n;
+  double steps = 0, dt = 1e-3, h = 5e-4, substeps = 2, rk4 = 1, log_every = 1;
+  double gravity_compensation = 1, measure_interaction = 1, residual = 0;
+  double blowup_position = 1e3, blowup_velocity = 1e3;
+  double chunk_start = 0, rows = 0;
+  Vec p;
+  Side side[2];
+  Channel* channel[2] = {nullptr, nullptr};  // 0: master -> slave (d_m), 1: slave -> master
+  // status: code, control step, side, joint, detail (an estimator code)
+  Vec status;
+  Vec log;
+  double logged = 0;
+  std::int64_t width = 0;
+  explicit Run(std::int64_t nv);
+  const char* type() const override { return "run"; }
+  std::string ready() const;  // what is missing before it can run, "" when nothing
+  void resize_rows(std::int64_t r);
+  void allocate_log();
+  // The control step k, in three parts (a Python estimator runs between 1 and 3):
+  void sense(std::int64_t k);                 // 1. sensors sample (k > 0)
+  void estimate(std::int64_t k, int s);       // 2. a built-in estimator steps
+  void act(std::int64_t k);                   // 3. channels, P+d, log row, plants
+  void step(std::int64_t k);                  // all of it
+  void start();                               // the first readings (k = 0)
+ private:
+  void interact(int s, std::int64_t row, std::int64_t sub, int stage, const double* q,
+                const double* v, double* out);
+  void accel(int s, std::int64_t row, std::int64_t sub, int stage, const double* q,
+             const double* v, double* inter, bool given, double* a);
+  void advance(int s, std::int64_t row);
+  void log_row(std::int64_t k, double contact);
+  bool blown(int s, const Vec& x, double limit, int what, std::int64_t k);
+  Vec work, jac, mass, acc, res, total, g, remote, residuals;
+};
+
+// The wall's force F (N, world) on a frame at pos moving at vel (world): a spring-damper on
+// the depth along normal (into the wall), only in contact and only pushing out.
+void wall_force(const double* point, const double* normal, double stiffness, double damping,
+                const double* pos, const double* vel, double* F);
+
+// The log's columns, in order: name and width (0: nv).
+struct Column { const char* name; int width; bool residual; };
+extern const Column LOG_COLUMNS[];
+extern const int N_LOG_COLUMNS;
+
+}  // namespace iiobs

@@ -1,0 +1,154 @@
+"""The engine's C ABI for ctypes, and :class:`Native`, the Python side of one of its components.
+
+A component's parameters and state are named in its C++ constructor (``engine.hpp``); here
+they are set by keyword and read as numpy views of the C++ memory, by those names.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import weakref
+from ctypes import POINTER, c_char_p, c_double, c_int, c_int64, c_void_p
+
+import numpy as np
+
+from ..errors import ConfigError
+
+_P = c_void_p
+_I = c_int64
+
+#: name -> (result type, argument types)
+_SIGNATURES = {
+    "iiobs_create": (_I, [c_char_p, _I]),
+    "iiobs_clone": (_I, [_I]),
+    "iiobs_destroy": (None, [_I]),
+    "iiobs_model_nv": (_I, [_I]),
+    "iiobs_aba": (None, [_I, _P, _P, _P, _P]),
+    "iiobs_rnea": (None, [_I, _P, _P, _P, _P]),
+    "iiobs_gravity": (None, [_I, _P, _P]),
+    "iiobs_crba": (None, [_I, _P, _P]),
+    "iiobs_frame_jacobian": (None, [_I, _P, _I, _P, _P]),
+    "iiobs_frame_position": (None, [_I, _P, _I, _P]),
+    "iiobs_floor": (None, [_I, _P, _P, _P, _I, _I, _P]),
+    "iiobs_new": (_P, [c_char_p, _I, _I]),
+    "iiobs_delete": (None, [_P]),
+    "iiobs_set": (c_int, [_P, c_char_p, _P, _I]),
+    "iiobs_view": (POINTER(c_double), [_P, c_char_p, POINTER(_I)]),
+    "iiobs_names": (_I, [_P, c_int, c_char_p, _I]),
+    "iiobs_check": (_I, [_P, c_char_p, _I]),
+    "iiobs_estimator_reset": (c_int, [_P, _P, _P]),
+    "iiobs_estimator_step": (c_int, [_P, _P, _P, c_double, _P]),
+    "iiobs_estimator_compensate": (None, [_P, _P]),
+    "iiobs_estimator_model": (None, [_P, _I]),
+    "iiobs_estimator_replay": (_I, [_P, _I, _P, _P, _P, _P, POINTER(c_int)]),
+    "iiobs_estimator_observer_log": (None, [_P, _P, _P, _P]),
+    "iiobs_observer_gains": (c_int, [_P, c_double, c_double, c_double, _P]),
+    "iiobs_observer_derivative": (c_int, [_P, _P, _P, _P, _P]),
+    "iiobs_observer_projection": (c_double, [c_double, c_double, c_double]),
+    "iiobs_friction_torque": (None, [_P, _P, _P]),
+    "iiobs_wall_force": (None, [_P, _P, c_double, c_double, _P, _P, _P]),
+    "iiobs_sensor_rows": (None, [_P, _I]),
+    "iiobs_sensor_start": (None, [_P, _P, _P, _I]),
+    "iiobs_sensor_read": (c_double, [_P, c_double, _P, _P, _I]),
+    "iiobs_sensor_torque": (None, [_P, _P, _I]),
+    "iiobs_channel_rows": (None, [_P, _I]),
+    "iiobs_channel_send": (c_int, [_P, c_double, _P, c_double, c_double, c_double]),
+    "iiobs_channel_receive": (c_int, [_P, c_double, c_double, _P]),
+    "iiobs_channel_length": (_I, [_P]),
+    "iiobs_run_handles": (None, [_P, c_int, _I, _I]),
+    "iiobs_run_attach": (c_int, [_P, c_char_p, _P]),
+    "iiobs_run_prepare": (c_int, [_P]),
+    "iiobs_run_ready": (_I, [_P, c_char_p, _I]),
+    "iiobs_run_rows": (None, [_P, _I]),
+    "iiobs_run_start": (None, [_P]),
+    "iiobs_run_sense": (None, [_P, _I]),
+    "iiobs_run_estimate": (None, [_P, _I, c_int]),
+    "iiobs_run_act": (None, [_P, _I]),
+    "iiobs_runs_advance": (None, [_P, _I, _I, _I]),
+    "iiobs_log_columns": (_I, [c_char_p, _I]),
+}
+
+
+class Library:
+    """The loaded library: its functions as attributes, without the ``iiobs_`` prefix."""
+
+    def __init__(self, dll: ctypes.CDLL) -> None:
+        self.dll = dll
+        for name, (restype, argtypes) in _SIGNATURES.items():
+            fn = getattr(dll, name)
+            fn.restype, fn.argtypes = restype, argtypes
+            setattr(self, name[len("iiobs_"):], fn)
+
+    def text(self, fn, *args) -> str:
+        """A string the library writes through a (buffer, capacity) pair at the end of args."""
+        size = fn(*args, None, 0)
+        buf = ctypes.create_string_buffer(size + 1)
+        fn(*args, buf, size + 1)
+        return buf.value.decode()
+
+
+def pointer(a: np.ndarray | None) -> int | None:
+    """The address of a contiguous float64 array (None stays None)."""
+    return None if a is None else a.ctypes.data
+
+
+class Native:
+    """Owner of one C++ component: created with ``type`` for ``nv`` joints (``handle``: a
+    model, for model-based estimators), freed with this object."""
+
+    def __init__(self, type_: str, nv: int, handle: int = 0) -> None:
+        from . import library
+
+        self.lib = library()
+        ptr = self.lib.new(type_.encode(), int(nv), int(handle))
+        if not ptr:
+            raise ConfigError(f"the engine has no component '{type_}'")
+        self.ptr = ptr
+        self._views: dict[str, np.ndarray] = {}
+        weakref.finalize(self, self.lib.delete, ptr)
+
+    def set(self, **values) -> None:
+        """Set named parameters (numbers, or sequences for vectors)."""
+        for name, value in values.items():
+            arr = np.ascontiguousarray(np.atleast_1d(np.asarray(value, float)))
+            code = self.lib.set(self.ptr, name.encode(), arr.ctypes.data, arr.size)
+            if code == 1:
+                raise ConfigError(f"{self.type}: no parameter '{name}' (parameters: "
+                                 f"{self.names()})")
+            if code == 2:
+                raise ConfigError(f"{self.type}: {name} has the wrong size ({arr.size})")
+            if code == 3:
+                raise ConfigError(f"{self.type}: {name} is state, not a parameter")
+            if code == 4:
+                raise ConfigError(f"{self.type}: {self.lib.text(self.lib.check, self.ptr)}")
+            self._views.pop(name, None)
+
+    def view(self, name: str) -> np.ndarray:
+        """The named state or parameter as a numpy view of the C++ memory (valid until the
+        component resizes it)."""
+        size = _I()
+        data = self.lib.view(self.ptr, name.encode(), ctypes.byref(size))
+        if size.value < 0:
+            raise ConfigError(f"{self.type}: no state '{name}'")
+        if size.value == 0:
+            return np.zeros(0)
+        return np.ctypeslib.as_array(data, shape=(size.value,))
+
+    def get(self, name: str) -> float:
+        return float(self.view(name)[0])
+
+    def names(self, settable: bool = True) -> str:
+        return self.lib.text(self.lib.names, self.ptr, int(settable)).replace(",", ", ")
+
+    @property
+    def type(self) -> str:
+        return type(self).__name__
+
+
+def log_columns(lib: Library) -> list[tuple[str, int, bool]]:
+    """The run log's columns: (name, width with 0 for nv, only under realism)."""
+    out = []
+    for item in lib.text(lib.log_columns).strip(";").split(";"):
+        name, width, residual = item.split(":")
+        out.append((name, int(width), residual == "1"))
+    return out

@@ -1,0 +1,406 @@
+// A teleoperation run: two plants, their estimators, sensors and P+d controllers, two channels,
+// the human on the master and the wall on the slave, and the log (see teleop/coupler.py).
+//
+// The control step k at t = k dt: sensors sample the plants (k > 0); each estimator steps on
+// its reading and the torque held since the last step; channels carry the readings; P+d
+// torques (Eq. 4) from the delayed remote reading; human and wall forces at the control
+// instant; the torque as measured; a log row; then both plants over dt with the torque held
+// (RK4 or semi-implicit Euler at h, the interaction re-evaluated at each stage).
+#include <algorithm>
+
+#include "engine.hpp"
+
+namespace iiobs {
+
+const Column LOG_COLUMNS[] = {
+    {"q_master", 0, false}, {"q_slave", 0, false}, {"qd_master", 0, false},
+    {"qd_slave", 0, false}, {"xh_master", 0, false}, {"xh_slave", 0, false},
+    {"tau_master", 0, false}, {"tau_slave", 0, false}, {"y_master", 0, false},
+    {"y_slave", 0, false}, {"u_master", 0, false}, {"u_slave", 0, false},
+    {"contact", 1, false}, {"delay_master", 1, false}, {"delay_slave", 1, false},
+    {"dt_master", 1, false}, {"dt_slave", 1, false}, {"r_master", 1, false},
+    {"r_slave", 1, false}, {"sigma_hat_master", 1, false}, {"sigma_hat_slave", 1, false},
+    {"kx_master", 1, false}, {"kx_slave", 1, false}, {"ks_master", 1, false},
+    {"ks_slave", 1, false}, {"Vo", 1, false}, {"V1", 1, false},
+    {"force_human", 3, false}, {"force_wall", 3, false}, {"ee_slave", 3, false},
+    {"ee_master", 3, false},
+    // what a user of a real arm measures of the model's error: u_meas - RNEA_model(q, v, a)
+    {"torque_residual_master", 0, true}, {"torque_residual_slave", 0, true},
+};
+const int N_LOG_COLUMNS = sizeof(LOG_COLUMNS) / sizeof(LOG_COLUMNS[0]);
+
+static const char* const ROLE[2] = {"master", "slave"};
+
+Run::Run(std::int64_t nv) : n(nv), p(nv, 0.0), status(5, 0.0) {
+  status[0] = NOT_READY;
+  for (auto& [name, x] : std::vector<std::pair<const char*, double*>>{
+           {"steps", &steps}, {"dt", &dt}, {"h", &h}, {"substeps", &substeps}, {"rk4", &rk4},
+           {"log_every", &log_every}, {"gravity_compensation", &gravity_compensation},
+           {"measure_interaction", &measure_interaction}, {"residual", &residual},
+           {"blowup_position", &blowup_position}, {"blowup_velocity", &blowup_velocity},
+           {"chunk_start", &chunk_start}})
+    param(name, x);
+  param("p", &p, nv);
+  state("rows", &rows);
+  state("status", &status);
+  state("log", &log);
+  state("logged", &logged);
+  for (int s = 0; s < 2; ++s) {
+    Side& d = side[s];
+    const std::string r = ROLE[s];
+    for (Vec* x : {&d.q, &d.v, &d.y, &d.tau, &d.u, &d.u_meas, &d.inter, &d.xh_external})
+      x->assign(nv, 0.0);
+    d.k.assign(nv, 0.0);
+    d.force.assign(3, 0.0);
+    d.pos.assign(3, 0.0);
+    d.point.assign(3, 0.0);
+    d.normal.assign(3, 0.0);
+    auto named = [&](const char* base) { return std::string(base) + "_" + r; };
+    param(named("k").c_str(), &d.k, nv);
+    param(named("q").c_str(), &d.q, nv);
+    param(named("v").c_str(), &d.v, nv);
+    param(named("interaction").c_str(), &d.interaction);
+    param(named("frame").c_str(), &d.frame);
+    param(named("point").c_str(), &d.point, 3);
+    param(named("normal").c_str(), &d.normal, 3);
+    param(named("stiffness").c_str(), &d.stiffness);
+    param(named("damping").c_str(), &d.damping);
+    state(named("y").c_str(), &d.y);
+    state(named("tau").c_str(), &d.tau);
+    state(named("u_meas").c_str(), &d.u_meas);
+    state(named("inter").c_str(), &d.inter);
+    state(named("force").c_str(), &d.force);
+    state(named("xh_external").c_str(), &d.xh_external);
+    state(named("dt_told").c_str(), &d.dt_told);
+    state(named("human").c_str(), &d.human);
+  }
+}
+
+std::string Run::ready() const {
+  for (int s = 0; s < 2; ++s) {
+    const Side& d = side[s];
+    const std::string r = ROLE[s];
+    if (d.robot == 0 || d.plant == 0) return r + ": no model handles";
+    if (iiobs_model_nv(d.robot) != n || iiobs_model_nv(d.plant) != n) return r + ": model has another nv";
+    if (d.estimator && d.estimator->n != n) return r + ": estimator has another nv";
+    if (d.sensor && d.sensor->n != n) return r + ": sensor has another nv";
+    if (d.friction && d.friction->n != n) return r + ": friction has another nv";
+    if (channel[s] == nullptr || channel[s]->n != n) return r + ": no channel of nv joints";
+  }
+  if (!(substeps >= 1 && dt > 0 && h > 0 && log_every >= 1 && steps >= 0)) return "bad timing";
+  return "";
+}
+
+void Run::allocate_log() {
+  width = 0;
+  for (int c = 0; c < N_LOG_COLUMNS; ++c) {
+    if (LOG_COLUMNS[c].residual && residual == 0) continue;
+    width += LOG_COLUMNS[c].width == 0 ? n : LOG_COLUMNS[c].width;
+  }
+  const std::int64_t size = (std::int64_t)steps / (std::int64_t)log_every + 1;
+  log.assign(size * width, 0.0);
+  logged = 0;
+  work.assign(12 * n, 0.0);
+  jac.assign(3 * n, 0.0);
+  mass.assign(n * n, 0.0);
+  for (Vec* x : {&acc, &res, &total, &g}) x->assign(n, 0.0);
+  remote.assign(2 * n, 0.0);
+  residuals.assign(2 * n, 0.0);
+}
+
+void Run::resize_rows(std::int64_t r) {
+  rows = (double)r;
+  for (int s = 0; s < 2; ++s) {
+    side[s].human.assign(r * (std::int64_t)substeps * 9, 0.0);
+    if (side[s].sensor) side[s].sensor->resize_rows(r);
+    if (channel[s]) channel[s]->resize_rows(r);
+  }
+}
+
+void wall_force(const double* point, const double* normal, double stiffness, double damping,
+                const double* pos, const double* vel, double* F) {
+  double depth = 0, vn = 0;
+  for (int a = 0; a < 3; ++a) {
+    depth += (pos[a] - point[a]) * normal[a];
+    vn += vel[a] * normal[a];
+  }
+  if (depth <= 0.0) {
+    F[0] = F[1] = F[2] = 0.0;
+    return;
+  }
+  const double push = std::max(stiffness * depth + damping * vn, 0.0);
+  for (int a = 0; a < 3; ++a) F[a] = -push * normal[a];
+}
+
+// Human (a force table at the stage times) or wall joint torque J^T F at (q, v) into out;
+// sets the side's force and its frame's position.
+void Run::interact(int s, std::int64_t row, std::int64_t sub, int stage, const double* q,
+                   const double* v, double* out) {
+  Side& d = side[s];
+  if (d.interaction == NO_INTERACTION) {
+    std::fill(out, out + n, 0.0);
+    return;
+  }
+  iiobs_frame_jacobian(d.plant, q, (std::int64_t)d.frame, jac.data(), d.pos.data());
+  double* F = d.force.data();
+  if (d.interaction == HUMAN) {
+    const double* table = d.human.data() + ((row * (std::int64_t)substeps + sub) * 3 + stage) * 3;
+    std::copy(table, table + 3, F);
+  } else {
+    double vel[3] = {0, 0, 0};
+    for (int a = 0; a < 3; ++a)
+      for (std::int64_t j = 0; j < n; ++j) vel[a] += jac[a + 3 * j] * v[j];
+    wall_force(d.point.data(), d.normal.data(), d.stiffness, d.damping, d.pos.data(), vel, F);
+  }
+  for (std::int64_t j = 0; j < n; ++j)
+    out[j] = jac[3 * j] * F[0] + jac[3 * j + 1] * F[1] + jac[3 * j + 2] * F[2];
+}
+
+// Plant acceleration at (q, v); given: inter already holds the interaction torque there.
+void Run::accel(int s, std::int64_t row, std::int64_t sub, int stage, const double* q,
+                const double* v, double* inter, bool given, double* a) {
+  Side& d = side[s];
+  if (!given) interact(s, row, sub, stage, q, v, inter);
+  for (std::int64_t j = 0; j < n; ++j) total[j] = d.tau[j] + inter[j];
+  if (d.friction) d.friction->add_torque(v, total.data());
+  iiobs_aba(d.plant, q, v, total.data(), a);
+}
+
+void Run::advance(int s, std::int64_t row) {
+  Side& d = side[s];
+  double* q = d.q.data();
+  double* v = d.v.data();
+  double* w = work.data();
+  double *inter = w, *a1 = w + n, *a2 = w + 2 * n, *a3 = w + 3 * n, *a4 = w + 4 * n;
+  double *q2 = w + 5 * n, *v2 = w + 6 * n, *q3 = w + 7 * n, *v3 = w + 8 * n, *q4 = w + 9 * n,
+         *v4 = w + 10 * n;
+  std::copy(d.inter.begin(), d.inter.end(), inter);
+  const std::int64_t S = (std::int64_t)substeps;
+  for (std::int64_t i = 0; i < S; ++i) {
+    if (rk4 == 0) {  // v += h a(q, v); q += h v: one ABA per step
+      accel(s, row, i, 0, q, v, inter, i == 0, a1);
+      for (std::int64_t j = 0; j < n; ++j) {
+        v[j] = v[j] + h * a1[j];
+        q[j] = q[j] + h * v[j];
+      }
+      continue;
+    }
+    const double half = 0.5 * h;
+    accel(s, row, i, 0, q, v, inter, i == 0, a1);
+    for (std::int64_t j = 0; j < n; ++j) {
+      q2[j] = q[j] + half * v[j];
+      v2[j] = v[j] + half * a1[j];
+    }
+    accel(s, row, i, 1, q2, v2, inter, false, a2);
+    for (std::int64_t j = 0; j < n; ++j) {
+      q3[j] = q[j] + half * v2[j];
+      v3[j] = v[j] + half * a2[j];
+    }
+    accel(s, row, i, 1, q3, v3, inter, false, a3);
+    for (std::int64_t j = 0; j < n; ++j) {
+      q4[j] = q[j] + h * v3[j];
+      v4[j] = v[j] + h * a3[j];
+    }
+    accel(s, row, i, 2, q4, v4, inter, false, a4);
+    const double sixth = h / 6.0;
+    for (std::int64_t j = 0; j < n; ++j) {
+      q[j] = q[j] + sixth * (v[j] + 2.0 * v2[j] + 2.0 * v3[j] + v4[j]);
+      v[j] = v[j] + sixth * (a1[j] + 2.0 * a2[j] + 2.0 * a3[j] + a4[j]);
+    }
+  }
+}
+
+void Run::start() {
+  for (int s = 0; s < 2; ++s) {
+    Side& d = side[s];
+    if (d.sensor) {
+      const double* y0 = d.sensor->start(d.q.data(), d.v.data(), 0);
+      std::copy(y0, y0 + n, d.y.begin());
+    } else {
+      d.y = d.q;
+    }
+    d.dt_told = 0.0;
+    for (Vec* x : {&d.tau, &d.u, &d.u_meas, &d.inter}) std::fill(x->begin(), x->end(), 0.0);
+    std::fill(d.force.begin(), d.force.end(), 0.0);
+    channel[s]->initial = d.y;
+  }
+  std::fill(status.begin(), status.end(), 0.0);
+  status[0] = RUNNING;
+  logged = 0;
+}
+
+void Run::sense(std::int64_t k) {
+  if (k == 0) return;
+  const double t = k * dt;
+  const std::int64_t row = k - (std::int64_t)chunk_start;
+  for (int s = 0; s < 2; ++s) {
+    Side& d = side[s];
+    if (d.sensor == nullptr) {
+      d.y = d.q;
+      d.dt_told = dt;
+      continue;
+    }
+    d.dt_told = d.sensor->read(t, d.q.data(), d.v.data(), row);
+    std::copy(d.sensor->y.begin(), d.sensor->y.end(), d.y.begin());
+  }
+}
+
+void Run::estimate(std::int64_t k, int s) {
+  Side& d = side[s];
+  if (k == 0 || d.estimator == nullptr || std::isnan(d.dt_told) || status[0] != RUNNING) return;
+  const int code = d.estimator->step(d.y.data(), d.u_meas.data(), d.dt_told, d.v.data());
+  if (code != EST_OK) {
+    status[0] = ESTIMATOR_FAILED;
+    status[1] = (double)k;
+    status[2] = s;
+    status[3] = d.estimator->failed_joint;
+    status[4] = code;
+  }
+}
+
+bool Run::blown(int s, const Vec& x, double limit, int what, std::int64_t k) {
+  for (std::int64_t j = 0; j < n; ++j) {
+    if (!(std::abs(x[j]) <= limit)) {  // also true for NaN
+      status[0] = BLOWN_UP;
+      status[1] = (double)k;
+      status[2] = s;
+      status[3] = (double)j;
+      status[4] = what;
+      return true;
+    }
+  }
+  return false;
+}
+
+void Run::act(std::int64_t k) {
+  if (status[0] != RUNNING) return;
+  const double t = k * dt;
+  const std::int64_t row = k - (std::int64_t)chunk_start;
+  // channel s carries side s's reading; the master reads channel 1 (d_s), the slave channel 0
+  for (int s = 0; s < 2; ++s) {
+    Channel& c = *channel[s];
+    const double lu = c.packet ? c.loss_u[row] : 0.0, ju = c.packet ? c.jitter_u[row] : 0.0;
+    c.send(t, side[s].y.data(), c.delay[row], lu, ju);
+  }
+  for (int s = 0; s < 2; ++s) {
+    Channel& c = *channel[1 - s];
+    if (!c.receive(t, c.delay[row], remote.data() + s * n)) {
+      status[0] = CHANNEL_BACKWARDS;
+      status[1] = (double)k;
+      status[2] = 1 - s;
+      return;
+    }
+  }
+  // P+d torques (Eq. 4), then the human and wall at the control instant
+  double contact = 0.0;
+  for (int s = 0; s < 2; ++s) {
+    Side& d = side[s];
+    if (gravity_compensation != 0) {
+      iiobs_gravity(d.robot, d.y.data(), g.data());
+    } else {
+      std::fill(g.begin(), g.end(), 0.0);
+    }
+    const double* xh = d.xh();
+    const double* rq = remote.data() + s * n;
+    for (std::int64_t j = 0; j < n; ++j) d.tau[j] = (d.y[j] - rq[j]) * -p[j] - d.k[j] * xh[j] + g[j];
+    interact(s, row, 0, 0, d.q.data(), d.v.data(), d.inter.data());
+    if (d.interaction == WALL) {
+      double depth = 0;
+      for (int a = 0; a < 3; ++a) depth += (d.pos[a] - d.point[a]) * d.normal[a];
+      contact = depth > 0.0 ? 1.0 : contact;
+    }
+    for (std::int64_t j = 0; j < n; ++j) d.u[j] = d.tau[j] + (measure_interaction != 0 ? d.inter[j] : 0.0);
+    if (d.sensor) {
+      const double* um = d.sensor->torque(d.u.data(), row);
+      std::copy(um, um + n, d.u_meas.begin());
+    } else {
+      d.u_meas = d.u;
+    }
+  }
+  if (k % (std::int64_t)log_every == 0) log_row(k, contact);
+  if (k == (std::int64_t)steps) {
+    status[0] = DONE;
+    status[1] = (double)k;
+    return;
+  }
+  for (int s = 0; s < 2; ++s) advance(s, row);
+  for (int s = 0; s < 2; ++s) {
+    if (blown(s, side[s].q, blowup_position, 0, k + 1)) return;
+    if (blown(s, side[s].v, blowup_velocity, 1, k + 1)) return;
+  }
+}
+
+void Run::step(std::int64_t k) {
+  if (status[0] != RUNNING) return;
+  sense(k);
+  estimate(k, 0);
+  estimate(k, 1);
+  act(k);
+}
+
+void Run::log_row(std::int64_t, double contact) {
+  double* out = log.data() + (std::int64_t)logged * width;
+  auto put = [&](const Vec& x) { out = std::copy(x.begin(), x.end(), out); };
+  auto put_n = [&](const double* x) { out = std::copy(x, x + n, out); };
+  for (int s = 0; s < 2; ++s) put(side[s].q);
+  for (int s = 0; s < 2; ++s) put(side[s].v);
+  for (int s = 0; s < 2; ++s) put_n(side[s].xh());
+  for (int s = 0; s < 2; ++s) put(side[s].tau);
+  for (int s = 0; s < 2; ++s) put(side[s].y);
+  for (int s = 0; s < 2; ++s) put(side[s].u_meas);
+  *out++ = contact;
+  for (int s = 0; s < 2; ++s) *out++ = channel[s]->last_delay;
+  for (int s = 0; s < 2; ++s) *out++ = side[s].dt_told;
+  double obs[2][5];
+  double kinetic = 0.0, vo = 0.0;
+  Vec ee[2] = {Vec(3), Vec(3)};
+  for (int s = 0; s < 2; ++s) {
+    Side& d = side[s];
+    iiobs_crba(d.plant, d.q.data(), mass.data());
+    double energy = 0;
+    for (std::int64_t a = 0; a < n; ++a) {
+      double rowsum = 0;
+      for (std::int64_t b = 0; b < n; ++b) rowsum += mass[a + b * n] * d.v[b];
+      energy += d.v[a] * rowsum;
+    }
+    kinetic += 0.5 * energy;
+    if (d.estimator) {
+      d.estimator->observer_log(d.v.data(), mass.data(), obs[s]);
+    } else {
+      for (double& x : obs[s]) x = NaN;
+    }
+    vo += obs[s][4];
+    if (d.interaction != NO_INTERACTION) {
+      ee[s] = d.pos;
+    } else {
+      iiobs_frame_position(d.plant, d.q.data(), (std::int64_t)d.frame, ee[s].data());
+    }
+    if (residual != 0) {
+      for (std::int64_t j = 0; j < n; ++j) total[j] = d.tau[j] + d.inter[j];
+      if (d.friction) d.friction->add_torque(d.v.data(), total.data());
+      iiobs_aba(d.plant, d.q.data(), d.v.data(), total.data(), acc.data());
+      iiobs_rnea(d.robot, d.q.data(), d.v.data(), acc.data(), res.data());
+      for (std::int64_t j = 0; j < n; ++j) residuals[s * n + j] = d.u_meas[j] - res[j];
+    }
+  }
+  for (int c = 0; c < 4; ++c)
+    for (int s = 0; s < 2; ++s) *out++ = obs[s][c];
+  *out++ = vo;
+  double dq2 = 0;
+  for (std::int64_t j = 0; j < n; ++j) {
+    const double dq = side[0].q[j] - side[1].q[j];
+    dq2 += dq * (p[j] * dq);
+  }
+  *out++ = kinetic + 0.5 * dq2;
+  put(side[0].force);
+  put(side[1].force);
+  put(ee[1]);
+  put(ee[0]);
+  if (residual != 0) {
+    put_n(residuals.data());
+    put_n(residuals.data() + n);
+  }
+  logged += 1;
+}
+
+}  // namespace iiobs
