@@ -19,7 +19,6 @@ from hypothesis import strategies as st
 import iiobs
 from iiobs.bounds import cached_bounds, estimate_bounds
 from iiobs.cli import main
-from iiobs.teleop import Teleoperator
 
 CORPUS = Path(__file__).parent / "urdf"
 BUDGET = 5.0
@@ -190,17 +189,45 @@ def test_bounds_are_cached_per_model(tmp_path, monkeypatch):
     assert cached_bounds(r).lam1 == first.lam1
 
 
+FOLDER_COMMANDS = (["run", "--duration", "1"], ["tune", "--duration", "1"],
+                   ["compare", "planar_2dof", "--duration", "1"], ["sweep", "SWEEP"],
+                   ["estimate", "LOG", "--robot", "planar_2dof"], ["bench", "--quick"])
+FILE_COMMANDS = ((["identify", "LOG", "--robot", "planar_2dof"], ".urdf"),
+                 (["replay", "RUN"], ".html"))
+
+
+def _argv(command, tmp_path):
+    (tmp_path / "sweep.toml").write_text('[axes]\nestimator = ["state"]\n')
+    (tmp_path / "run").mkdir(exist_ok=True)
+    return [{"SWEEP": str(tmp_path / "sweep.toml"), "LOG": str(tmp_path / "log.npz"),
+             "RUN": str(tmp_path / "run")}.get(a, a) for a in command]
+
+
 @pytest.mark.parametrize("out, text", [("metrics.json", "exists and is not a folder"),
                                        ("metrics.json/sub", "is a file, not a folder")])
 def test_output_paths_are_checked_before_any_work(out, text, tmp_path, capsys):
+    """One rule for every command's --out, applied before reading or running anything (the
+    log and the run folder here do not even exist)."""
     (tmp_path / "metrics.json").write_text("{}")
-    for command in (["run", "--duration", "1"], ["tune", "--duration", "1"],
-                    ["compare", "planar_2dof", "--duration", "1"]):
+    cases = [(c, str(tmp_path / out), text) for c in FOLDER_COMMANDS]
+    cases += [(c, str(tmp_path / out / f"x{suffix}") if "/" in out else str(tmp_path / out),
+               text if "/" in out else "give the path of the") for c, suffix in FILE_COMMANDS]
+    for command, target, expected in cases:
         start = time.perf_counter()
-        assert main([*command, "--out", str(tmp_path / out)]) == 2
+        assert main([*_argv(command, tmp_path), "--out", target]) == 2, command
         err = capsys.readouterr().err.strip().splitlines()
-        assert len(err) == 1 and text in err[0]
+        assert len(err) == 1 and expected in err[0], (command, err)
         assert time.perf_counter() - start < 2.0  # refused before any simulation
+
+
+def test_missing_output_folders_are_made(tmp_path, capsys):
+    for command in FOLDER_COMMANDS[:1]:
+        target = tmp_path / "a" / "b"
+        assert main([*_argv(command, tmp_path), "--duration", "0.05", "--out",
+                     str(target)]) == 0
+        assert (target / "metrics.json").is_file()
+    assert main(["replay", str(target), "--out", str(tmp_path / "c" / "d" / "page.html")]) == 0
+    assert (tmp_path / "c" / "d" / "page.html").is_file()
 
 
 @pytest.mark.parametrize("driver", ["python", "compiled"])

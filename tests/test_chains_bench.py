@@ -69,4 +69,4 @@ def test_calls_per_step_count_what_the_loop_calls():
     assert calls_per_step(dob.tele, dob.plan)["master"]["crba"] == 2
     fd = prepare_run(resolve(paper_scenario().with_realism("typical")), "finite_difference", 1.0)
     counts = calls_per_step(fd.tele, fd.plan)["slave"]
-    assert counts["aba"] == 9 and counts["rnea"] == 1  # the plant's 8 and the residual's
+    assert counts["aba"] == 8 and counts["rnea"] == 1  # the plant's (the residual reuses one)

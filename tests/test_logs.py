@@ -113,8 +113,7 @@ def test_log_cholesky_round_trip_and_consistency():
 
 def test_identify_recovers_a_simulated_arm_to_the_noise_floor(tmp_path, capsys):
     _, npz = _simulated_log(tmp_path, "state", 20.0)
-    out = tmp_path / "id" / "planar_identified.urdf"
-    out.parent.mkdir()
+    out = tmp_path / "id" / "new" / "planar_identified.urdf"  # folders made by the command
     assert main(["identify", str(npz), "--robot", "planar_2dof", "--out", str(out)]) == 0
     report = json.loads(out.with_suffix(".identify.json").read_text())
     assert max(report["rms_after"]) <= 1.2 * NOISE and max(report["rms_before"]) > 10 * NOISE

@@ -18,10 +18,10 @@ needs_chromium = pytest.mark.skipif(shutil.which("chromium") is None,
                                            ".ci/run installs it)")
 
 
-def robot_pixels(png: Path) -> tuple[int, int, float]:
-    """Pixels that stand out of the background (whose colour changes by row), in the left and
-    right halves of the scene (the caption and the controls bar left out), and the image's
-    overall spread."""
+def robot_pixels(png: Path) -> tuple[float, float, float]:
+    """The shares of pixels that stand out of the background (whose colour changes by row) in
+    the left and right halves of the scene (the caption and the controls bar left out), and
+    the image's overall spread."""
     from matplotlib.image import imread
 
     img = imread(png)[..., :3]
@@ -29,7 +29,7 @@ def robot_pixels(png: Path) -> tuple[int, int, float]:
     background = np.median(scene, axis=1, keepdims=True)
     odd = np.abs(scene - background).max(axis=2) > 0.12
     half = scene.shape[1] // 2
-    return int(odd[:, :half].sum()), int(odd[:, half:].sum()), float(img.std())
+    return float(odd[:, :half].mean()), float(odd[:, half:].mean()), float(img.std())
 
 
 @pytest.fixture(scope="module")
@@ -48,7 +48,9 @@ def test_the_replay_shows_master_and_slave(paper_run, tmp_path):
     assert "master" in text and "slave" in text and "Simple shapes" in text
     left, right, spread = robot_pixels(screenshot(page, tmp_path / "shot.png"))
     assert spread > 0.05  # not a blank page
-    assert left > 300 and right > 300, (left, right)
+    # the camera frames both arms: thin cylinders, yet each arm covers a few percent of its
+    # half (about 5 % measured; the fixed far view before covered well under 1 %)
+    assert left > 0.02 and right > 0.02, (left, right)
 
 
 def test_frames_subsample_but_keep_the_end():
@@ -94,7 +96,7 @@ def test_missing_meshes_fail_the_replay_but_never_the_run(tmp_path, capsys):
     (lambda d: None, lambda d: [str(d / "nowhere")], "no such run folder"),
     (lambda d: (d / "empty").mkdir(), lambda d: [str(d / "empty")], "no scenario.json"),
     (lambda d: (d / "file").write_text("x"), lambda d: ["RUN", "--out", str(d / "file" / "r.html")],
-     "exists and is not a folder"),
+     "is a file, not a folder"),
     (lambda d: None, lambda d: ["RUN", "--feedback", "levant"], "no levant.npz"),
     (lambda d: None, lambda d: ["RUN", "--from", "9"], "outside the run"),
 ])

@@ -16,7 +16,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .errors import ConfigError, IiobsError
+from .errors import ConfigError
 
 if sys.version_info >= (3, 11):
     import tomllib

@@ -65,11 +65,6 @@ def positive(who: str, name: str, value) -> float:
     return float(value)
 
 
-def _ready(x, n: int) -> bool:
-    return (type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (n,)
-            and x.flags.c_contiguous)
-
-
 class NativeEstimator:
     """A built-in estimator: its state and update live in the engine (``kind``, one of the C++
     estimators); ``robot`` for the model-based ones."""
@@ -86,6 +81,11 @@ class NativeEstimator:
         self._xh = self._native.view("xh")
         self._xh_view = self._xh.view()
         self._xh_view.flags.writeable = False
+        # inputs are copied into these (a pointer taken from numpy costs more than the step)
+        self._inputs = np.zeros((3, self.nv))
+        self._y_in, self._u_in, self._x_in = self._inputs
+        self._y_ptr, self._u_ptr, self._x_ptr = (a.ctypes.data for a in self._inputs)
+        self._shape = (self.nv,)
 
     @property
     def xh(self) -> np.ndarray:
@@ -107,14 +107,17 @@ class NativeEstimator:
     def step(self, y, u, dt, x_true=None) -> np.ndarray:
         """Advance one sample: ``y`` measured at the new time (rad), ``u`` the total torque
         held over the interval (N m), ``dt`` (s). Returns the new estimate xh (rad/s)."""
-        n = self.nv
-        if not (_ready(y, n) and _ready(u, n) and (x_true is None or _ready(x_true, n))):
-            y = np.ascontiguousarray(check_vector("y", y, n))
-            u = np.ascontiguousarray(check_vector("u", u, n))
-            x_true = None if x_true is None else np.ascontiguousarray(
-                check_vector("x_true", x_true, n))
-        code = self._lib.estimator_step(self._native.ptr, y.ctypes.data, u.ctypes.data,
-                                        float(dt), None if x_true is None else x_true.ctypes.data)
+        shape = self._shape
+        if (getattr(y, "shape", None) != shape or getattr(u, "shape", None) != shape
+                or (x_true is not None and getattr(x_true, "shape", None) != shape)):
+            y, u = check_vector("y", y, self.nv), check_vector("u", u, self.nv)
+            x_true = None if x_true is None else check_vector("x_true", x_true, self.nv)
+        self._y_in[:] = y
+        self._u_in[:] = u
+        if x_true is not None:
+            self._x_in[:] = x_true
+        code = self._lib.estimator_step(self._native.ptr, self._y_ptr, self._u_ptr, float(dt),
+                                        None if x_true is None else self._x_ptr)
         if code:
             self._fail(code, y, u, dt)
         return self._xh_view

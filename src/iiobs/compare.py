@@ -122,7 +122,7 @@ def compare(entries: list[tuple[str, str | None]], out: str | Path, duration: fl
     registry's defaults, for tests of the machinery). Every setup is resolved before the first
     run, so bad input stops it before any simulation.
     """
-    from .plots import compare_figures
+    from .plots import compare_figures, realism_overview
     from .tune import load_tuned, tune_on_run, tuned_document, tuned_knobs
 
     out = Path(out)
@@ -173,6 +173,7 @@ def compare(entries: list[tuple[str, str | None]], out: str | Path, duration: fl
     (out / "tuned.json").write_text(json.dumps(knobs if doc is None else doc, indent=2))
     if set(realism) != {"ideal"}:
         (out / "realism.md").write_text(realism_table(rows))
+        realism_overview(rows, out)
     for preset, per_arm in per_preset.items():
         compare_figures(per_arm, [r for r in rows if r["realism"] == preset], out,
                         suffix="" if preset == "ideal" else f"_{preset}")

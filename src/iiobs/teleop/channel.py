@@ -43,7 +43,9 @@ class DelayChannel:
         self.native = Native(self.kind, self.nv)
         self.native.set(initial=self.initial, last_delay=profile.values(np.zeros(1))[0])
         self._lib = self.native.lib
-        self._out = np.empty(self.nv)
+        # values are copied through these (a pointer taken from numpy costs more than a send)
+        self._in, self._out = np.empty(self.nv), np.empty(self.nv)
+        self._in_ptr, self._out_ptr = self._in.ctypes.data, self._out.ctypes.data
 
     @property
     def last_delay(self) -> float:
@@ -61,14 +63,14 @@ class DelayChannel:
         self.native.view("delay")[: times.size] = self.profile.values(times)
 
     def send(self, t: float, value) -> None:
-        value = np.ascontiguousarray(value, dtype=float)
-        if self._lib.channel_send(self.native.ptr, float(t), value.ctypes.data, 0.0, 0.0, 0.0):
+        self._in[:] = value
+        if self._lib.channel_send(self.native.ptr, float(t), self._in_ptr, 0.0, 0.0, 0.0):
             raise ConfigError(f"channel: samples must be sent in time order (t = {t})")
 
     def receive(self, t: float) -> np.ndarray:
         """The signal as seen at ``t``. Returns a fresh array."""
         d = float(self.profile.values(np.array([float(t)]))[0])
-        if self._lib.channel_receive(self.native.ptr, float(t), d, self._out.ctypes.data):
+        if self._lib.channel_receive(self.native.ptr, float(t), d, self._out_ptr):
             raise ConfigError(f"channel: t - d(t) went back in time at t = {t} s")
         return self._out.copy()
 
@@ -94,22 +96,23 @@ class PacketChannel(DelayChannel):
         """Delays for the control steps at ``times`` and the loss and jitter uniforms of the
         next :data:`BLOCK` packets."""
         super().fill(times)
-        self._rng.random(out=self.native.view("loss_u"))
-        self._rng.random(out=self.native.view("jitter_u"))
+        self._loss_u, self._jitter_u = self.native.view("loss_u"), self.native.view("jitter_u")
+        self._rng.random(out=self._loss_u)
+        self._rng.random(out=self._jitter_u)
 
     def send(self, t: float, value) -> None:
         if self._row >= self._rows:
             self.fill(np.zeros(0))
             self._row, self._rows = 0, BLOCK
-        loss_u = self.native.view("loss_u")[self._row]
-        jitter_u = self.native.view("jitter_u")[self._row]
+        loss_u = float(self._loss_u[self._row])
+        jitter_u = float(self._jitter_u[self._row])
         self._row += 1
-        value = np.ascontiguousarray(value, dtype=float)
+        self._in[:] = value
         d = float(self.profile.values(np.array([float(t)]))[0])
-        self._lib.channel_send(self.native.ptr, float(t), value.ctypes.data, d, loss_u, jitter_u)
+        self._lib.channel_send(self.native.ptr, float(t), self._in_ptr, d, loss_u, jitter_u)
 
     def receive(self, t: float) -> np.ndarray:
-        self._lib.channel_receive(self.native.ptr, float(t), 0.0, self._out.ctypes.data)
+        self._lib.channel_receive(self.native.ptr, float(t), 0.0, self._out_ptr)
         return self._out.copy()
 
     def stats(self) -> dict:

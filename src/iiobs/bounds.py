@@ -11,17 +11,15 @@ import hashlib
 import json
 import math
 import os
-import sys
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-from scipy.optimize import minimize
-from scipy.stats import qmc
 from threadpoolctl import threadpool_limits
 
+from .progress import Progress
 from .errors import ConfigError, IiobsError, ModelError
 from .robot import Robot
 
@@ -285,22 +283,6 @@ def default_coriolis_samples(dim: int, n: int) -> int:
     return int(min(default_samples(dim), max(256, 2 ** round(math.log2(8192 * 64 / n**2)))))
 
 
-class _Progress:
-    """One self-overwriting stderr line, when asked for and stderr is a terminal."""
-
-    def __init__(self, enabled: bool, label: str) -> None:
-        self.enabled = enabled and sys.stderr.isatty()
-        self.label = label
-
-    def __call__(self, text: str) -> None:
-        if self.enabled:
-            print(f"\r{self.label}: {text}".ljust(72), end="", file=sys.stderr, flush=True)
-
-    def done(self, seconds: float) -> None:
-        if self.enabled:
-            print(f"\r{self.label}: done in {seconds:.1f} s".ljust(72), file=sys.stderr)
-
-
 # On matrices of n <= 50, BLAS threads cost more than they give: 30 joints take 7.8 s with two
 # threads and 4.1 s with one on this project's 2-core machines.
 @threadpool_limits.wrap(limits=1, user_api="blas")
@@ -336,7 +318,7 @@ def estimate_bounds(
     start = time.perf_counter()
     deadline = math.inf if budget is None else start + budget
     sampling_deadline = math.inf if budget is None else start + 0.6 * budget
-    show = _Progress(progress, f"bounds of {robot.name} (nv = {robot.nv})")
+    show = Progress(f"bounds of {robot.name} (nv = {robot.nv})", 1, enabled=progress)
     lo, hi, free = sampling_box(robot)
     dim = int(free.sum())
     mid = 0.5 * (lo + hi)
@@ -355,6 +337,8 @@ def estimate_bounds(
     else:
         # a Sobol sequence's prefixes are balanced point sets too: the Coriolis search and a
         # budget-cut search use the first points
+        from scipy.stats import qmc
+
         unit = qmc.Sobol(d=dim, scramble=True, seed=seed).random(max(n_mass, n_cor))
         Z = qmc.scale(unit, lo[free], hi[free])
     complete = True
@@ -364,7 +348,7 @@ def estimate_bounds(
             complete = False
             break
         eig_rows += [np.linalg.eigvalsh(robot.mass_matrix(full(z))) for z in Z[first:first + 256]]
-        show(f"M(q) at {len(eig_rows)}/{n_mass} samples")
+        show.note(f"M(q) at {len(eig_rows)}/{n_mass} samples")
     eigs = np.array(eig_rows)
     ev.count += len(eigs)
     # Coriolis tensors (n^3 numbers each) in chunks, so memory stays bounded for long chains.
@@ -392,7 +376,7 @@ def estimate_bounds(
         for j in np.argsort(-cupper[sl])[:64]:
             best_tensors.append((cupper[first + j], first + j, T[j]))
         best_tensors = sorted(best_tensors, key=lambda e: -e[0])[:64]
-        show(f"Coriolis tensor at {n_c}/{n_cor} samples")
+        show.note(f"Coriolis tensor at {n_c}/{n_cor} samples")
     cvals, cupper, cx = cvals[:n_c], cupper[:n_c], cx[:n_c]
     candidates = [e for e in best_tensors if e[0] >= cvals.max()]
     if candidates:
@@ -401,6 +385,7 @@ def estimate_bounds(
     ev.count += n_c
     bounds_free = list(zip(lo[free], hi[free]))
     refinements = 0
+    from scipy.optimize import minimize
 
     def refine_extreme(values: np.ndarray, objective, what: str) -> tuple[float, np.ndarray]:
         """Minimize ``objective`` (value, gradient in q; over free coordinates) from the best
@@ -422,7 +407,7 @@ def estimate_bounds(
                 break
             ev.x_warm = cx[i : i + 1] if what == "c" else None
             ev.best = None
-            show(f"refining {what} from sample {run + 1}/{refine}")
+            show.note(f"refining {what} from sample {run + 1}/{refine}")
             try:
                 res = minimize(fun, Z[i], method="L-BFGS-B", bounds=bounds_free,
                                jac=what != "c" or ev.symmetric, options={"maxiter": 60})
@@ -451,7 +436,7 @@ def estimate_bounds(
     neg_cv, zc = refine_extreme(-cvals, neg_c, "c")
     lam2, c = -neg_lam2, -neg_cv
     seconds = time.perf_counter() - start
-    show.done(seconds)
+    show.done()
     if not lam1 > 1e-10 * max(lam2, 1e-300):
         w, U = np.linalg.eigh(robot.mass_matrix(full(z1)))
         raise ModelError(robot.singular_mass_message(full(z1), w[0], U[:, 0]))

@@ -201,6 +201,7 @@ def write_replay(run_dir: str | Path, out: str | Path | None = None, feedback: s
                          f"both robots), over the {budget_mb:g} MB budget: raise --budget-mb "
                          "or use --shapes")
     try:
+        out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(html)
     except OSError as exc:
         raise ConfigError(f"{out}: cannot write ({exc.strerror or exc})") from None
@@ -231,6 +232,9 @@ def _meshcat_page(setup, log, t, rate, geoms, feedback) -> str:
 
     gap = 1.4 * max(_reach(setup.master), _reach(setup.slave))
     offsets = {"master": np.array([0.0, -gap / 2, 0.0]), "slave": np.array([0.0, gap / 2, 0.0])}
+    # MeshCat's camera orbits the world origin: the scene is moved to put its centre there
+    center, radius = _framing(setup, log, offsets)
+    offsets = {role: offset - center for role, offset in offsets.items()}
     with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its server's URL
         vis = meshcat.Visualizer()
     try:
@@ -249,7 +253,7 @@ def _meshcat_page(setup, log, t, rate, geoms, feedback) -> str:
             # posed at the first frame before the animation is loaded, as a still
             viz.display(robot.configuration(np.asarray(log[f"q_{role}"][0], float)))
             viewers[role] = viz
-        _static_scene(vis, g, setup, log, offsets)
+        _static_scene(vis, g, setup, log, offsets, radius)
         anim = Animation(default_framerate=rate)
         rows = _frame_indices(t, rate)
         axis = None if setup.human is None else np.asarray(setup.human.axis, float)
@@ -295,7 +299,7 @@ def _place(frame, viz, robot: Robot, q: np.ndarray) -> None:
         frame[node].set_transform(viz.visual_data.oMg[k].homogeneous)
 
 
-def _static_scene(vis, g, setup, log, offsets) -> None:
+def _static_scene(vis, g, setup, log, offsets, radius: float) -> None:
     """The wall, the force arrow's body and both end-effector traces; a camera on both."""
     if setup.wall is not None:
         normal = np.asarray(setup.wall.normal, float)
@@ -313,12 +317,34 @@ def _static_scene(vis, g, setup, log, offsets) -> None:
             points = (log[key] + offsets[role]).T.astype(np.float32)
             vis[f"trace_{role}"].set_object(g.Line(g.PointsGeometry(points),
                                                    g.LineBasicMaterial(color=color)))
-    gap = float(offsets["slave"][1] - offsets["master"][1])
-    height = float(np.mean(log["ee_master"][:, 2])) if "ee_master" in log else 0.0
-    vis["/Cameras/default"].set_transform(_translation(np.array([0.0, 0.0, height])))
-    # the camera's own frame is three.js's, y up: world (x, y, z) is (x, z, -y) there
-    eye = gap * np.array([1.5, -0.4, 1.0])  # in front, a little to the master's side, above
+    # in front, a little to the master's side and above, far enough for the sphere of
+    # ``radius`` to fit MeshCat's 75 degree field of view; the camera's own frame is
+    # three.js's, y up: world (x, y, z) is (x, z, -y) there
+    direction = np.array([1.0, -0.15, 0.8])
+    eye = direction / np.linalg.norm(direction) * radius / np.sin(np.radians(75 / 2))
     vis["/Cameras/default/rotated/<object>"].set_property("position", [eye[0], eye[2], -eye[1]])
+
+
+def _framing(setup, log, offsets) -> tuple[np.ndarray, float]:
+    """The centre (m) and radius of a sphere around what the page shows: both arms' joints
+    at the start, the wall, and everywhere the end effectors go during the run."""
+    points = []
+    for role, robot in (("master", setup.master), ("slave", setup.slave)):
+        data = robot.model.createData()
+        pin.forwardKinematics(robot.model, data,
+                              robot.configuration(np.asarray(log[f"q_{role}"][0], float)))
+        points += [data.oMi[j].translation + offsets[role] for j in range(robot.model.njoints)]
+        key = f"ee_{role}"
+        if key in log and log[key].ndim == 2 and log[key].shape[1] == 3:
+            points += list(log[key] + offsets[role])
+    if setup.wall is not None:
+        points.append(np.asarray(setup.wall.point, float) + offsets["slave"])
+    points = np.array(points)
+    low, high = points.min(axis=0), points.max(axis=0)
+    center = (low + high) / 2
+    radius = max(float(np.linalg.norm(points - center, axis=1).max()),
+                 0.25 * max(_reach(setup.master), _reach(setup.slave)))
+    return center, radius
 
 
 def _translation(p: np.ndarray) -> np.ndarray:

@@ -16,12 +16,12 @@ from dataclasses import dataclass, replace
 from typing import Callable
 
 import numpy as np
-from scipy import optimize
 
 from ..errors import ConfigError, IiobsError, LogError
 from ..robot import Robot
 from .base import VelocityEstimator
-from .registry import build, builtin, kind
+from .kinds import kind
+from .registry import build, builtin
 
 
 @dataclass(frozen=True)
@@ -146,6 +146,8 @@ def search(name: str, costs: Callable[[list[dict]], list[float]], rate_hz: float
     points = np.array(np.meshgrid(*grids, indexing="ij")).reshape(len(ranges), -1).T
     evaluate(points)
     best = min(points, key=at)
+    from scipy import optimize
+
     if len(ranges) == 1:
         step = grids[0][1] - grids[0][0]
         lo, hi = max(ranges[0][0], best[0] - step), min(ranges[0][1], best[0] + step)

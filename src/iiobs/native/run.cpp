@@ -48,7 +48,8 @@ Run::Run(std::int64_t nv) : n(nv), p(nv, 0.0), status(5, 0.0) {
   for (int s = 0; s < 2; ++s) {
     Side& d = side[s];
     const std::string r = ROLE[s];
-    for (Vec* x : {&d.q, &d.v, &d.y, &d.tau, &d.u, &d.u_meas, &d.inter, &d.xh_external})
+    for (Vec* x : {&d.q, &d.v, &d.y, &d.tau, &d.u, &d.u_meas, &d.inter, &d.xh_external,
+                   &d.a_instant})
       x->assign(nv, 0.0);
     d.k.assign(nv, 0.0);
     d.force.assign(3, 0.0);
@@ -103,7 +104,7 @@ void Run::allocate_log() {
   work.assign(12 * n, 0.0);
   jac.assign(3 * n, 0.0);
   mass.assign(n * n, 0.0);
-  for (Vec* x : {&acc, &res, &total, &g}) x->assign(n, 0.0);
+  for (Vec* x : {&res, &total, &g}) x->assign(n, 0.0);
   remote.assign(2 * n, 0.0);
   residuals.assign(2 * n, 0.0);
 }
@@ -177,8 +178,10 @@ void Run::advance(int s, std::int64_t row) {
   std::copy(d.inter.begin(), d.inter.end(), inter);
   const std::int64_t S = (std::int64_t)substeps;
   for (std::int64_t i = 0; i < S; ++i) {
+    const bool known = i == 0 && d.a_ready;  // the same call the log made at this instant
+    if (known) std::copy(d.a_instant.begin(), d.a_instant.end(), a1);
     if (rk4 == 0) {  // v += h a(q, v); q += h v: one ABA per step
-      accel(s, row, i, 0, q, v, inter, i == 0, a1);
+      if (!known) accel(s, row, i, 0, q, v, inter, i == 0, a1);
       for (std::int64_t j = 0; j < n; ++j) {
         v[j] = v[j] + h * a1[j];
         q[j] = q[j] + h * v[j];
@@ -186,7 +189,7 @@ void Run::advance(int s, std::int64_t row) {
       continue;
     }
     const double half = 0.5 * h;
-    accel(s, row, i, 0, q, v, inter, i == 0, a1);
+    if (!known) accel(s, row, i, 0, q, v, inter, i == 0, a1);
     for (std::int64_t j = 0; j < n; ++j) {
       q2[j] = q[j] + half * v[j];
       v2[j] = v[j] + half * a1[j];
@@ -220,6 +223,7 @@ void Run::start() {
       d.y = d.q;
     }
     d.dt_told = 0.0;
+    d.a_ready = false;
     for (Vec* x : {&d.tau, &d.u, &d.u_meas, &d.inter}) std::fill(x->begin(), x->end(), 0.0);
     std::fill(d.force.begin(), d.force.end(), 0.0);
     channel[s]->initial = d.y;
@@ -323,7 +327,10 @@ void Run::act(std::int64_t k) {
     status[1] = (double)k;
     return;
   }
-  for (int s = 0; s < 2; ++s) advance(s, row);
+  for (int s = 0; s < 2; ++s) {
+    advance(s, row);
+    side[s].a_ready = false;
+  }
   for (int s = 0; s < 2; ++s) {
     if (blown(s, side[s].q, blowup_position, 0, k + 1)) return;
     if (blown(s, side[s].v, blowup_velocity, 1, k + 1)) return;
@@ -378,8 +385,9 @@ void Run::log_row(std::int64_t, double contact) {
     if (residual != 0) {
       for (std::int64_t j = 0; j < n; ++j) total[j] = d.tau[j] + d.inter[j];
       if (d.friction) d.friction->add_torque(d.v.data(), total.data());
-      iiobs_aba(d.plant, d.q.data(), d.v.data(), total.data(), acc.data());
-      iiobs_rnea(d.robot, d.q.data(), d.v.data(), acc.data(), res.data());
+      iiobs_aba(d.plant, d.q.data(), d.v.data(), total.data(), d.a_instant.data());
+      d.a_ready = true;
+      iiobs_rnea(d.robot, d.q.data(), d.v.data(), d.a_instant.data(), res.data());
       for (std::int64_t j = 0; j < n; ++j) residuals[s * n + j] = d.u_meas[j] - res[j];
     }
   }

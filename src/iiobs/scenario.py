@@ -1,7 +1,7 @@
 """Scenarios: a teleoperation setup as a TOML file, resolved against the robots and run.
 
-The paper's Section V is ``scenarios/paper.toml`` (what ``iiobs run`` runs with no file). For a
-robot SOURCE, ``scenarios/<name>.toml`` is used when it ships, else :func:`arm_scenario` builds
+The paper's Section V is ``iiobs/scenarios/paper.toml`` (what ``iiobs run`` runs with no file). For a
+robot SOURCE, ``iiobs/scenarios/<name>.toml`` is used when it ships, else :func:`arm_scenario` builds
 one from the model: end-effector force along the most mobile world axis at the start, a wall a
 little beyond the start, gravity on and compensated, bounds estimated, gains scaled to inertia.
 """
@@ -11,7 +11,6 @@ from __future__ import annotations
 import copy
 import warnings
 from dataclasses import dataclass, field, replace
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -29,7 +28,7 @@ from .teleop import (ConstantDelay, DelayProfile, HumanForce, JitterDelay, PDGai
                      SinusoidalDelay, Teleoperator, TeleopResult, TraceDelay, Wall,
                      design_damping, require_same_nv)
 
-SCENARIO_DIR = Path(str(resources.files("iiobs.scenarios")))
+SCENARIO_DIR = Path(__file__).with_name("scenarios")
 FEEDBACKS = tuple(KINDS)
 
 #: section -> key -> (default, validator, what it must be)
@@ -227,12 +226,12 @@ def load_scenario(path: str | Path) -> Scenario:
 
 
 def paper_scenario() -> Scenario:
-    """Section V of the paper, from the shipped ``scenarios/paper.toml``."""
+    """Section V of the paper, from the shipped ``iiobs/scenarios/paper.toml``."""
     return load_scenario(SCENARIO_DIR / "paper.toml")
 
 
 def arm_scenario(source: str) -> Scenario:
-    """The default scenario for a robot: its shipped ``scenarios/<name>.toml``, or one built
+    """The default scenario for a robot: its shipped ``iiobs/scenarios/<name>.toml``, or one built
     from the model (auto force axis and amplitude, wall beyond the start, estimated bounds,
     gains scaled to the arm's inertia, the paper's delays)."""
     shipped = SCENARIO_DIR / f"{Path(source).stem}.toml"

@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
-import os
 import sys
 import warnings
 from pathlib import Path
@@ -14,6 +13,7 @@ from typing import Sequence
 import numpy as np
 
 from .errors import ConfigError, IiobsError, LogError
+from .paths import output_file, output_folder, prepare
 from .estimators import KINDS
 from .schema import json_default
 
@@ -93,18 +93,19 @@ def _warnings_to_stderr():
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from .metrics import compare_q1
-    from .plots import run_figures
+    _require_positive("--duration", args.duration, "seconds")
+    out = output_folder(args.out)
+    scenario = _scenario_of(args)
     from .scenario import resolve, scenario_data, simulate
 
-    _require_positive("--duration", args.duration, "seconds")
-    out = _output_dir(args.out)
-    scenario = _scenario_of(args)
     if args.tuned:
         from .tune import load_tuned, tuned_knobs
 
         scenario.knobs = tuned_knobs(load_tuned(args.tuned), args.tuned, scenario)
     setup = resolve(scenario, progress=True)
+    from .metrics import compare_q1
+    from .plots import run_figures
+
     feedbacks = ["state", "observer"] if args.feedback == "both" else [args.feedback]
     runs = {}
     for fb in feedbacks:
@@ -158,7 +159,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     _require_positive("--duration", args.duration, "seconds")
     _require_positive("--rate", args.rate, "Hz")
     entries = parse_pairs(args.sources, args.slave_of)
-    _output_dir(args.out)
+    output_folder(args.out)
     rows = compare(entries, args.out, duration=args.duration, rate_hz=args.rate,
                    kx_cap=args.kx_cap, realism=tuple(args.realism), seed=args.seed,
                    estimators=tuple(args.estimators), tuned=args.tuned,
@@ -175,8 +176,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     _require_positive("--fps", args.fps, "frames per second")
     _require_positive("--budget-mb", args.budget_mb, "MB")
     run_dir = Path(args.run)
-    out = Path(args.out) if args.out else run_dir / "replay.html"
-    _output_dir(str(out.parent))
+    out = output_file(args.out or run_dir / "replay.html", suffix=".html", what="page")
     info = write_replay(run_dir, out, feedback=args.feedback, fps=args.fps,
                         budget_mb=args.budget_mb, shapes=args.shapes,
                         package_dirs=args.package_dir, start=args.start)
@@ -195,14 +195,15 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f"--workers must be >= 1, got {args.workers}")
-    out = _output_dir(args.out)
+    out = output_folder(args.out)
     sweep = load_sweep(args.sweep)
     results = run_sweep(sweep, out, workers=args.workers, dask=args.dask)
     paths = write_summary(sweep, results, out)
-    failed = sum(d["status"] != "ok" for d in results)
+    diverged = sum(d["status"] == "diverged" for d in results)
+    failed = sum(d["status"] == "failed" for d in results)
     print((out / "summary.md").read_text(), end="")
-    print(f"wrote {len(results)} point results to {out}/runs/ ({failed} failed), "
-          f"{', '.join(p.name for p in paths)}")
+    print(f"wrote {len(results)} point results to {out}/runs/ ({diverged} diverged, {failed} "
+          f"failed), {', '.join(p.name for p in paths)}")
     return 0
 
 
@@ -225,7 +226,7 @@ def _realism_line(r: dict) -> str:
 def _cmd_tune(args: argparse.Namespace) -> int:
     from .tune import tunable, tune_on_run, tuned_document
 
-    out = _output_dir(args.out)
+    out = output_folder(args.out)
     names = args.estimators
     if args.log:
         return _tune_log(args, out, names)
@@ -312,7 +313,7 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
     from .estimate import evaluate, tune_knobs, write_report
     from .friction import load_friction
 
-    out = _output_dir(args.out)
+    out = output_folder(args.out)
     _require_positive("--settle", args.settle, "seconds")
     log, robot, traj, n_stale, refs, observer = _log_setup(args)
     friction = offset = None
@@ -354,12 +355,7 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     from .identify import identify, write_urdf
     from .logs import check_width, load_log
 
-    out = Path(args.out)
-    if out.is_dir() or out.suffix.lower() != ".urdf":
-        raise ConfigError(f"--out {out}: give the path of the URDF file to write (NAME.urdf)")
-    if not out.resolve().parent.is_dir():
-        raise ConfigError(f"--out {out}: folder {out.resolve().parent} does not exist")
-    _output_dir(str(out.resolve().parent))
+    out = output_file(args.out, suffix=".urdf", what="URDF file")
     friction_path = out.with_suffix(".friction.json")
     log = load_log(args.log, time=args.time, q=args.q, tau=args.tau, velocity=args.velocity,
                    skip_bad=args.skip_bad, side=args.side)
@@ -368,7 +364,7 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     traj, n_stale = trajectory(log, args.stale)
     result = identify(robot, traj, holdout=args.holdout, regularization=args.regularization,
                       progress=True)
-    zeroed = write_urdf(result, out)
+    zeroed = write_urdf(result, prepare(out))
     save_friction(friction_path, result.friction, result.offset)
     lines = [f"`{log.source}` on {robot.name}: {traj.t.size} samples ({n_stale} stale "
              f"{'dropped' if args.stale == 'drop' else 'kept'}); fitted on the first "
@@ -419,23 +415,6 @@ def _write_tuning(out: Path, doc: dict, lines: list[str]) -> int:
     print("\n".join(lines))
     print(f"wrote {out}/tuned.json and tuning.md")
     return 0
-
-
-def _output_dir(path: str) -> Path:
-    """The output folder, checked before any work: not a file, and inside a folder that can
-    be written (it is made when the results are written, so a refused command leaves
-    nothing behind)."""
-    out = Path(path)
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"--out {out}: exists and is not a folder")
-    existing = out
-    while not existing.exists() and existing != existing.parent:
-        existing = existing.parent
-    if not existing.is_dir():
-        raise ConfigError(f"--out {out}: {existing} is a file, not a folder")
-    if not os.access(existing, os.W_OK | os.X_OK):
-        raise ConfigError(f"--out {out}: cannot write in {existing} (permission denied)")
-    return out
 
 
 def _scenario_of(args: argparse.Namespace):

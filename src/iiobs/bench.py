@@ -41,6 +41,8 @@ PAIRS = (("paper (planar_2dof)", paper_scenario), ("ur5 (6 DOF)", lambda: arm_sc
 #: (label, plant_dt, integrator) of the plant table.
 PLANTS = (("RK4, plant at 0.5 ms (default)", "auto", "rk4"), ("RK4, plant at 1 ms", 1e-3, "rk4"),
           ("semi-implicit Euler, plant at 1 ms", 1e-3, "semi_implicit_euler"))
+#: The heading of benchmarks/first_contact.py's section of RESULTS.md, which bench keeps.
+FIRST_CONTACT = "## First contact"
 #: Pinocchio calls of one step of each estimator: (ABA, CRBA).
 ESTIMATOR_CALLS = {"observer": (1, 0), "observer_dob": (1, 1), "model_kalman": (1, 0)}
 
@@ -108,7 +110,8 @@ def calls_per_step(tele, plan) -> dict[str, dict[str, float]]:
     but the first (which reuses the control instant's), the estimator's own (the observers'
     and the model Kalman filter's ABA, the disturbance option's CRBA), gravity compensation,
     and what logging adds every ``log_every`` steps (CRBA for the energies, a frame placement
-    without an interaction frame, the torque residual's ABA and RNEA under realism)."""
+    without an interaction frame, the torque residual's RNEA under realism: its ABA is the
+    plant's first one, which the step then reuses)."""
     stages = (4 if plan.integrator == "rk4" else 1) * plan.substeps
     out = {}
     for side, force in ((tele.master, tele.human), (tele.slave, tele.wall)):
@@ -116,7 +119,7 @@ def calls_per_step(tele, plan) -> dict[str, dict[str, float]]:
         residual = log if tele.realism is not None else 0.0
         est_aba, est_crba = ESTIMATOR_CALLS.get(_kind(side.estimator), (0, 0))
         out[side.role] = {
-            "aba": stages + est_aba + residual,
+            "aba": stages + est_aba,
             "frame_jacobian": stages if force is not None else 0.0,
             "gravity": 1.0 if tele.gravity_compensation else 0.0,
             "crba": log + est_crba, "frame_position": 0.0 if force is not None else log,
@@ -412,7 +415,10 @@ def run(out: Path, quick: bool = False) -> str:
     sweeps = sweep_throughput(4 if quick else 16, 1.0 if quick else 3.0)
     text = report(rows, btimes, real, drivers, plants, batched, est, mem, sweeps)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "RESULTS.md").write_text(text)
+    results = out / "RESULTS.md"
+    # benchmarks/first_contact.py's section (fresh-clone timings) is kept as it is
+    kept = results.read_text().partition(FIRST_CONTACT)[1:] if results.is_file() else ("", "")
+    results.write_text(text + ("\n" + "".join(kept) if kept[0] else ""))
     _plot(rows, out / "cost_vs_n.png")
     return text
 
@@ -445,7 +451,7 @@ def report(rows, btimes, real, drivers, plants, batched, est, mem, sweeps) -> st
         "",
         "A whole run of each pair's default scenario with every estimator at its default knobs, "
         "in the compiled driver, logging every step (under realism the log adds the torque "
-        "model residual, one ABA and one RNEA per side). Floor: the Pinocchio calls the step "
+        "model residual, one RNEA per side). Floor: the Pinocchio calls the step "
         "makes (`iiobs.bench.calls_per_step`), each timed in C++ by `iiobs.native.floor` on the "
         "same models. Goals: each step within 2x its floor; each realism step within 1.3x the "
         "ideal step of the same pair and estimator.",
@@ -542,9 +548,13 @@ def main(argv=None) -> int:
                         help="folder for RESULTS.md and cost_vs_n.png (default: benchmarks)")
     parser.add_argument("--quick", action="store_true", help="fewer repetitions (a smoke run)")
     args = parser.parse_args(argv)
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        print(f"iiobs bench: error: --out {out}: exists and is not a folder", file=sys.stderr)
+    from .errors import IiobsError
+    from .paths import output_folder
+
+    try:
+        out = output_folder(args.out)
+    except IiobsError as exc:
+        print(f"iiobs bench: error: {exc}", file=sys.stderr)
         return 2
     print(run(out, quick=args.quick))
     return 0

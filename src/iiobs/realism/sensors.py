@@ -40,6 +40,10 @@ class JointSensor:
                         control_dt=self.control_dt, scale=self.scale, bias=self.bias)
         self._lib = self.native.lib
         self._row = self._rows = 0
+        # inputs are copied into these (a pointer taken from numpy costs more than a reading)
+        self._inputs = np.zeros((3, self.nv))
+        self._q_ptr, self._v_ptr, self._u_ptr = (a.ctypes.data for a in self._inputs)
+        self._y, self._u = self.native.view("y"), self.native.view("u")
 
     def fill(self) -> None:
         """Draw the random numbers of the next :data:`BLOCK` control ticks into the sensor."""
@@ -60,28 +64,32 @@ class JointSensor:
     @property
     def y(self) -> np.ndarray:
         """The last position reading (rad)."""
-        return self.native.view("y")
+        return self._y
+
+    def _state(self, q, v) -> None:
+        self._inputs[0] = q
+        self._inputs[1] = v
 
     def start(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """The reading at t = 0 (noise and quantization, no jitter): the estimators' y0."""
-        q, v = (np.ascontiguousarray(x, dtype=float) for x in (q, v))
-        self._lib.sensor_start(self.native.ptr, q.ctypes.data, v.ctypes.data, self._next_row())
-        return self.y
+        self._state(q, v)
+        self._lib.sensor_start(self.native.ptr, self._q_ptr, self._v_ptr, self._next_row())
+        return self._y
 
     def read(self, t: float, q: np.ndarray, v: np.ndarray) -> float | None:
         """Sample the true (q, v) at control time ``t`` into :attr:`y`; return the interval (s)
         since the last delivered sample as the estimator is told it, or None if this sample is
         dropped (:attr:`y` keeps the previous reading)."""
-        q, v = (np.ascontiguousarray(x, dtype=float) for x in (q, v))
-        dt = self._lib.sensor_read(self.native.ptr, float(t), q.ctypes.data, v.ctypes.data,
+        self._state(q, v)
+        dt = self._lib.sensor_read(self.native.ptr, float(t), self._q_ptr, self._v_ptr,
                                    self._next_row())
         return None if math.isnan(dt) else dt
 
     def torque(self, u: np.ndarray) -> np.ndarray:
         """The measured torque (N m) for the applied ``u`` at this tick: scale, bias, noise."""
-        u = np.ascontiguousarray(u, dtype=float)
-        self._lib.sensor_torque(self.native.ptr, u.ctypes.data, max(self._row - 1, 0))
-        return self.native.view("u")
+        self._inputs[2] = u
+        self._lib.sensor_torque(self.native.ptr, self._u_ptr, max(self._row - 1, 0))
+        return self._u
 
     @property
     def samples(self) -> int:

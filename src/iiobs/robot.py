@@ -11,7 +11,6 @@ import difflib
 import os
 import warnings
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 from typing import Sequence
 
@@ -21,9 +20,8 @@ import pinocchio as pin
 from .errors import ModelError
 from .urdf import UrdfText, build_model, read_urdf
 
-#: URDF files shipped with iiobs (the paper's arm, generated chains), by stem name: the
-#: repository's robots/ folder, installed as the iiobs.robots package.
-BUNDLED_ROBOTS_DIR = Path(str(resources.files("iiobs.robots")))
+#: URDF files shipped with iiobs (the paper's arm, generated chains), by stem name.
+BUNDLED_ROBOTS_DIR = Path(__file__).with_name("robots")
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -42,7 +40,7 @@ class _Source:
 
 
 def bundled_robot_names() -> list[str]:
-    """Names of the URDF files in iiobs's ``robots/`` folder."""
+    """Names of the URDF files in iiobs's ``iiobs/robots/`` folder."""
     if not BUNDLED_ROBOTS_DIR.is_dir():
         return []
     return sorted(p.stem for p in BUNDLED_ROBOTS_DIR.glob("*.urdf"))

@@ -180,6 +180,9 @@ struct Side {
   Vec k;                              // damping gains (nv)
   Vec q, v, y, tau, u, u_meas, inter, force, pos, xh_external;
   double dt_told = 0;
+  // the plant's acceleration at the control instant, when the log has computed it already
+  Vec a_instant;
+  bool a_ready = false;
   const double* xh() { return estimator ? estimator->xh() : xh_external.data(); }
 };
 
@@ -216,7 +219,7 @@ struct Run : Component {
   void advance(int s, std::int64_t row);
   void log_row(std::int64_t k, double contact);
   bool blown(int s, const Vec& x, double limit, int what, std::int64_t k);
-  Vec work, jac, mass, acc, res, total, g, remote, residuals;
+  Vec work, jac, mass, res, total, g, remote, residuals;
 };
 
 // The wall's force F (N, world) on a frame at pos moving at vel (world): a spring-damper on

@@ -18,10 +18,10 @@ import sys
 import time
 import warnings
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
 
+from ..progress import Progress
 from ..errors import ConfigError, IiobsError
 from ..schema import json_default
 from .grid import METRICS, Point, Sweep
@@ -99,37 +99,28 @@ def write_result(out: Path, doc: dict) -> None:
     os.replace(tmp, path)
 
 
-@dataclass
-class Progress:
-    """done/total, failures, points per minute and the time left, on stderr."""
+class SweepProgress:
+    """done/total, divergences and failures, points per minute and the time left: a line per
+    point on stderr (redrawn in place on a terminal), through the one progress utility."""
 
-    total: int
-    done: int = 0
-    failed: int = 0
-    diverged: int = 0
-    ran: int = 0
-    start: float = 0.0
-    enabled: bool = True
-
-    def __post_init__(self) -> None:
-        self.start = time.perf_counter()
+    def __init__(self, total: int, done: int, enabled: bool = True) -> None:
+        self.total, self.done, self.ran = total, done, 0
+        self.failed = self.diverged = 0
+        self.meter = Progress("sweep", total, enabled=enabled, always=True)
 
     def update(self, doc: dict) -> None:
         self.done += 1
         self.ran += 1
         self.failed += doc["status"] == "failed"
         self.diverged += doc["status"] == "diverged"
-        if not self.enabled:
-            return
-        minutes = (time.perf_counter() - self.start) / 60
+        minutes = self.meter.elapsed / 60
         rate = self.ran / minutes if minutes > 0 else float("inf")
         left = (self.total - self.done) / rate if rate > 0 else float("inf")
-        line = (f"sweep: {self.done}/{self.total} done ({self.diverged} diverged, "
-                f"{self.failed} failed), "
-                f"{rate:.3g} points/min, about {left:.2g} min left  [{doc['key']}: "
-                f"{doc['status']}]")
-        end = "" if sys.stderr.isatty() and self.done < self.total else "\n"
-        print(("\r" if sys.stderr.isatty() else "") + line, end=end, file=sys.stderr, flush=True)
+        self.meter.note(f"{self.done}/{self.total} done ({self.diverged} diverged, "
+                        f"{self.failed} failed), {rate:.3g} points/min, about {left:.2g} min "
+                        f"left  [{doc['key']}: {doc['status']}]")
+        if self.done == self.total and self.meter.tty and self.meter.enabled:
+            print(file=sys.stderr)
 
 
 def run_sweep(sweep: Sweep, out: str | Path, workers: int | None = None,
@@ -140,7 +131,7 @@ def run_sweep(sweep: Sweep, out: str | Path, workers: int | None = None,
     out = Path(out)
     done = {p.key: load_result(out, p) for p in sweep.points}
     todo = [p for p in sweep.points if done[p.key] is None]
-    track = Progress(len(sweep.points), done=len(sweep.points) - len(todo), enabled=progress)
+    track = SweepProgress(len(sweep.points), len(sweep.points) - len(todo), enabled=progress)
     if progress:
         print(f"sweep {sweep.name}: {len(sweep.points)} points, {track.done} already done, "
               f"{len(todo)} to run", file=sys.stderr, flush=True)

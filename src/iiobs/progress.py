@@ -37,6 +37,13 @@ class Progress:
         else:
             print(text, file=sys.stderr, flush=True)
 
+    def note(self, text: str) -> None:
+        """A free-form state (``label: text``) in place of a percentage."""
+        if self.enabled:
+            line = f"{self.label}: {text}"
+            print((f"\r{line}".ljust(72)) if self.tty else line, end="" if self.tty else "\n",
+                  file=sys.stderr, flush=True)
+
     def done(self, detail: str = "") -> None:
         if not self.enabled:
             return

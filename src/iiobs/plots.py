@@ -176,3 +176,40 @@ def compare_figures(per_arm: dict[str, dict[str, TeleopResult]], rows: list[dict
                  + (f", realism {suffix.lstrip('_')}" if suffix else ""))
     paths.append(_save(fig, out / f"overview{suffix}.png", dpi=110))
     return paths
+
+
+def realism_overview(rows: list[dict], out: Path) -> Path:
+    """One panel per realism preset, side by side on one log scale: the RMS velocity error of
+    every estimator on every arm (what changes from ideal to real conditions)."""
+    presets = list(dict.fromkeys(r["realism"] for r in rows))
+    labels = list(dict.fromkeys(r["robot"] for r in rows))
+    kinds = [k for k in dict.fromkeys(r["estimator"] for r in rows) if k != "state"]
+    fig, axes = plt.subplots(1, len(presets), figsize=(5.2 * len(presets), 4.6), sharey=True,
+                             squeeze=False)
+    width = 0.8 / max(len(kinds), 1)
+    x = np.arange(len(labels))
+    for ax, preset in zip(axes[0], presets):
+        for i, est in enumerate(kinds):
+            vals = [next((r["est_error_rms"] for r in rows if r["robot"] == lab
+                          and r["estimator"] == est and r["realism"] == preset), None)
+                    for lab in labels]
+            heights = [np.nan if v is None or not _stable(rows, lab, est, preset) else v
+                       for v, lab in zip(vals, labels)]
+            ax.bar(x + (i - (len(kinds) - 1) / 2) * width, heights, width, label=est,
+                   color=f"C{i + 1}", edgecolor="k" if est == "observer" else None,
+                   linewidth=1.2 if est == "observer" else 0)
+        ax.set_xticks(x, labels, fontsize=9)
+        ax.set_title(f"realism: {preset}")
+        ax.set_yscale("log")
+        ax.grid(alpha=0.3, axis="y")
+    axes[0][0].set_ylabel("velocity error RMS (rad/s)")
+    axes[0][-1].legend(fontsize=7, ncol=2)
+    fig.suptitle("the paper's observer (outlined) against the baselines, each tuned in the loop: "
+                 "ideal and real conditions")
+    return _save(fig, out / "findings.png", dpi=110)
+
+
+def _stable(rows: list[dict], robot: str, estimator: str, preset: str) -> bool:
+    """Whether that run was stable (a diverged run has no bar)."""
+    return next((bool(r["stable"]) for r in rows if r["robot"] == robot
+                 and r["estimator"] == estimator and r["realism"] == preset), False)

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import csv
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +19,7 @@ from .estimators import KINDS, build
 from .estimators.tuning import Trajectory, errors, local_polynomial_derivative, replay, tune
 from .friction import FrictionModel
 from .logs import LogData
+from .progress import Progress
 
 HALF_WINDOW, DEGREE = 10, 2
 
@@ -53,10 +53,9 @@ def evaluate(traj: Trajectory, robot, names, knobs: dict, observer: dict | None,
     """Rows (estimator x reference: RMS and p99 overall and per joint over ``mask``) and the
     estimates themselves ({name: N x nv})."""
     rows, estimates = [], {}
+    meter = Progress("estimators on the log", len(names), enabled=progress)
     for i, name in enumerate(names):
-        if progress and sys.stderr.isatty():
-            print(f"\r  {name} ({i + 1}/{len(names)})".ljust(40), end="", file=sys.stderr,
-                  flush=True)
+        meter.update(i, name)
         obs = observer if KINDS[name].observer else None
         est = build(name, robot, knobs.get(name, {}), obs, rate_hz=traj.rate_hz,
                     friction=friction, offset=offset)
@@ -65,8 +64,7 @@ def evaluate(traj: Trajectory, robot, names, knobs: dict, observer: dict | None,
         for ref_name, ref in refs.items():
             rows.append({"estimator": name, "reference": ref_name,
                          "knobs": knobs.get(name, {}), **errors(xh, ref, mask)})
-    if progress and sys.stderr.isatty():
-        print("\r".ljust(40), file=sys.stderr)
+    meter.done()
     return rows, estimates
 
 

@@ -1,0 +1,132 @@
+"""iiobs: augmented Immersion-and-Invariance velocity observers (n + 2 states) and P+d bilateral
+teleoperation over time-varying delays, for any fixed-base URDF, on Pinocchio.
+
+Implements Yang, Constantinescu and Shi, "Globally Stable Output Feedback Synchronization of
+Teleoperation with Time-Varying Delays" (equation numbers in docstrings refer to it).
+"""
+
+import importlib
+from typing import TYPE_CHECKING
+
+#: Where each public name lives; imported on first use, so that ``import iiobs`` (and the
+#: command line) stays light.
+_EXPORTS = {
+    "AugmentedIIObserver": ".estimators",
+    "Bounds": ".bounds",
+    "BoundsSearch": ".bounds",
+    "ConfigError": ".errors",
+    "ConstantDelay": ".teleop",
+    "DelayChannel": ".teleop",
+    "DelayProfile": ".teleop",
+    "DivergedError": ".errors",
+    "EngineError": ".errors",
+    "FiniteDifference": ".estimators",
+    "FrictionCompensated": ".estimators",
+    "FrictionModel": ".friction",
+    "GainCheck": ".teleop",
+    "HumanForce": ".teleop",
+    "IiobsError": ".errors",
+    "InputError": ".errors",
+    "JitterDelay": ".teleop",
+    "KinematicKalman": ".estimators",
+    "LevantDifferentiator": ".estimators",
+    "LogError": ".errors",
+    "ModelError": ".errors",
+    "ModelKalman": ".estimators",
+    "PDGains": ".teleop",
+    "PacketChannel": ".teleop",
+    "Realism": ".realism",
+    "Robot": ".robot",
+    "SinusoidalDelay": ".teleop",
+    "TeleopResult": ".teleop",
+    "Teleoperator": ".teleop",
+    "TraceDelay": ".teleop",
+    "TrueVelocity": ".estimators",
+    "VelocityEstimator": ".estimators",
+    "Wall": ".teleop",
+    "bundled_robot_names": ".robot",
+    "cached_bounds": ".bounds",
+    "check_gains": ".teleop",
+    "design_damping": ".teleop",
+    "driver_for": ".teleop",
+    "estimate_bounds": ".bounds",
+    "load_robot": ".robot",
+    "realism_from_table": ".realism",
+    "simulate_batch": ".teleop",
+}
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        module = importlib.import_module(_EXPORTS[name], __name__)
+        value = getattr(module, name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'iiobs' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_EXPORTS))
+
+
+if TYPE_CHECKING:
+    from .bounds import Bounds, BoundsSearch, cached_bounds, estimate_bounds
+    from .errors import (ConfigError, DivergedError, EngineError, IiobsError, InputError, LogError,
+                         ModelError)
+    from .estimators import (AugmentedIIObserver, FiniteDifference, FrictionCompensated,
+                             KinematicKalman, LevantDifferentiator, ModelKalman, TrueVelocity,
+                             VelocityEstimator)
+    from .friction import FrictionModel
+    from .realism import Realism, realism_from_table
+    from .robot import Robot, bundled_robot_names, load_robot
+    from .teleop import (ConstantDelay, DelayChannel, DelayProfile, GainCheck, HumanForce,
+                         JitterDelay, PacketChannel, PDGains, SinusoidalDelay, TeleopResult,
+                         Teleoperator, TraceDelay, Wall, check_gains, design_damping, driver_for,
+                         simulate_batch)
+
+__all__ = [
+    "AugmentedIIObserver",
+    "Bounds",
+    "BoundsSearch",
+    "ConfigError",
+    "ConstantDelay",
+    "DelayChannel",
+    "DelayProfile",
+    "DivergedError",
+    "EngineError",
+    "FiniteDifference",
+    "FrictionCompensated",
+    "FrictionModel",
+    "GainCheck",
+    "HumanForce",
+    "IiobsError",
+    "InputError",
+    "JitterDelay",
+    "KinematicKalman",
+    "LevantDifferentiator",
+    "LogError",
+    "ModelError",
+    "ModelKalman",
+    "PDGains",
+    "PacketChannel",
+    "Realism",
+    "Robot",
+    "SinusoidalDelay",
+    "TeleopResult",
+    "Teleoperator",
+    "TraceDelay",
+    "TrueVelocity",
+    "VelocityEstimator",
+    "Wall",
+    "bundled_robot_names",
+    "cached_bounds",
+    "check_gains",
+    "design_damping",
+    "driver_for",
+    "estimate_bounds",
+    "load_robot",
+    "realism_from_table",
+    "simulate_batch",
+]
+
+__version__ = "0.1.0"
