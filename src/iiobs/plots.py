@@ -14,8 +14,8 @@ from .metrics import estimation_error  # noqa: E402
 from .teleop import TeleopResult  # noqa: E402
 
 
-def _save(fig, path: Path, dpi: int = 120) -> Path:
-    fig.tight_layout()
+def _save(fig, path: Path, dpi: int = 120, rect=(0, 0, 1, 1)) -> Path:
+    fig.tight_layout(rect=rect)
     fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return path
@@ -180,36 +180,42 @@ def compare_figures(per_arm: dict[str, dict[str, TeleopResult]], rows: list[dict
 
 def realism_overview(rows: list[dict], out: Path) -> Path:
     """One panel per realism preset, side by side on one log scale: the RMS velocity error of
-    every estimator on every arm (what changes from ideal to real conditions)."""
+    every estimator on every arm (what changes from ideal to real conditions); a run that
+    diverged is an x at the top of its panel."""
     presets = list(dict.fromkeys(r["realism"] for r in rows))
     labels = list(dict.fromkeys(r["robot"] for r in rows))
     kinds = [k for k in dict.fromkeys(r["estimator"] for r in rows) if k != "state"]
-    fig, axes = plt.subplots(1, len(presets), figsize=(5.2 * len(presets), 4.6), sharey=True,
+    fig, axes = plt.subplots(1, len(presets), figsize=(5.2 * len(presets), 4.8), sharey=True,
                              squeeze=False)
     width = 0.8 / max(len(kinds), 1)
     x = np.arange(len(labels))
+    top = max(float(r["est_error_rms"]) for r in rows
+              if r["est_error_rms"] not in (None, "") and _stable(r))
     for ax, preset in zip(axes[0], presets):
         for i, est in enumerate(kinds):
-            vals = [next((r["est_error_rms"] for r in rows if r["robot"] == lab
-                          and r["estimator"] == est and r["realism"] == preset), None)
-                    for lab in labels]
-            heights = [np.nan if v is None or not _stable(rows, lab, est, preset) else v
-                       for v, lab in zip(vals, labels)]
-            ax.bar(x + (i - (len(kinds) - 1) / 2) * width, heights, width, label=est,
-                   color=f"C{i + 1}", edgecolor="k" if est == "observer" else None,
+            found = {r["robot"]: r for r in rows
+                     if r["estimator"] == est and r["realism"] == preset}
+            pos = x + (i - (len(kinds) - 1) / 2) * width
+            heights = [float(found[lab]["est_error_rms"]) if lab in found
+                       and _stable(found[lab]) else np.nan for lab in labels]
+            ax.bar(pos, heights, width, label=est, color=f"C{i + 1}",
+                   edgecolor="k" if est == "observer" else None,
                    linewidth=1.2 if est == "observer" else 0)
+            for p, lab in zip(pos, labels):
+                if lab in found and not _stable(found[lab]):
+                    ax.plot(p, 2 * top, "x", color=f"C{i + 1}", markersize=9, mew=2)
         ax.set_xticks(x, labels, fontsize=9)
         ax.set_title(f"realism: {preset}")
         ax.set_yscale("log")
         ax.grid(alpha=0.3, axis="y")
     axes[0][0].set_ylabel("velocity error RMS (rad/s)")
-    axes[0][-1].legend(fontsize=7, ncol=2)
-    fig.suptitle("the paper's observer (outlined) against the baselines, each tuned in the loop: "
-                 "ideal and real conditions")
-    return _save(fig, out / "findings.png", dpi=110)
+    handles, names = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, names, loc="lower center", ncol=len(kinds), fontsize=8, frameon=False,
+               bbox_to_anchor=(0.5, 0.0))
+    fig.suptitle("the paper's observer (outlined) against the baselines, each tuned in the "
+                 "loop: ideal and real conditions (x: diverged)")
+    return _save(fig, out / "findings.png", dpi=110, rect=(0, 0.07, 1, 1))
 
 
-def _stable(rows: list[dict], robot: str, estimator: str, preset: str) -> bool:
-    """Whether that run was stable (a diverged run has no bar)."""
-    return next((bool(r["stable"]) for r in rows if r["robot"] == robot
-                 and r["estimator"] == estimator and r["realism"] == preset), False)
+def _stable(row: dict) -> bool:
+    return row["stable"] in (True, "True", "yes")

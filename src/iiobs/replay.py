@@ -321,7 +321,8 @@ def _static_scene(vis, g, setup, log, offsets, radius: float) -> None:
     # ``radius`` to fit MeshCat's 75 degree field of view; the camera's own frame is
     # three.js's, y up: world (x, y, z) is (x, z, -y) there
     direction = np.array([1.0, -0.15, 0.8])
-    eye = direction / np.linalg.norm(direction) * radius / np.sin(np.radians(75 / 2))
+    # (the sphere is generous: the box it holds is seldom a cube, 0.8 of it still fits)
+    eye = direction / np.linalg.norm(direction) * 0.8 * radius / np.sin(np.radians(75 / 2))
     vis["/Cameras/default/rotated/<object>"].set_property("position", [eye[0], eye[2], -eye[1]])
 
 

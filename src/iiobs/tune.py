@@ -60,8 +60,10 @@ def tune_on_run(scenario: Scenario, names, seed: int, duration: float | None = N
     out = {}
     for name in tunable(names):
         if progress:
-            print(f"  tuning {name} in the loop of {scenario.name} (seeds {used[0]} to "
-                  f"{used[-1]}, {duration:g} s)...", file=sys.stderr, flush=True)
+            seeds_text = (f"seed {used[0]}" if len(used) == 1
+                          else f"seeds {used[0]} to {used[-1]}")
+            print(f"  tuning {name} in the loop of {scenario.name} ({seeds_text}, "
+                  f"{duration:g} s)...", file=sys.stderr, flush=True)
 
         def costs(candidates, name=name):
             runs = []

@@ -76,9 +76,9 @@ class NativeEstimator:
         self.nv = int(nv)
         self._robot = robot
         self._model = None if robot is None else OwnHandle(robot.model)
-        self._native = Native(self.kind, self.nv, 0 if robot is None else self._model.value)
-        self._lib = self._native.lib
-        self._xh = self._native.view("xh")
+        self.native = Native(self.kind, self.nv, 0 if robot is None else self._model.value)
+        self._lib = self.native.lib
+        self._xh = self.native.view("xh")
         self._xh_view = self._xh.view()
         self._xh_view.flags.writeable = False
         # inputs are copied into these (a pointer taken from numpy costs more than the step)
@@ -96,10 +96,10 @@ class NativeEstimator:
         if self._robot is not None:
             # the model as it is now (its gravity or inertias may have changed since)
             self._model = OwnHandle(self._robot.model)
-            self._lib.estimator_model(self._native.ptr, self._model.value)
+            self._lib.estimator_model(self.native.ptr, self._model.value)
         y0 = np.ascontiguousarray(check_vector("y0", y0, self.nv))
         xh0 = None if xh0 is None else np.ascontiguousarray(check_vector("xh0", xh0, self.nv))
-        code = self._lib.estimator_reset(self._native.ptr, y0.ctypes.data,
+        code = self._lib.estimator_reset(self.native.ptr, y0.ctypes.data,
                                          None if xh0 is None else xh0.ctypes.data)
         if code:
             self._fail(code, y0, None, None)
@@ -116,7 +116,7 @@ class NativeEstimator:
         self._u_in[:] = u
         if x_true is not None:
             self._x_in[:] = x_true
-        code = self._lib.estimator_step(self._native.ptr, self._y_ptr, self._u_ptr, float(dt),
+        code = self._lib.estimator_step(self.native.ptr, self._y_ptr, self._u_ptr, float(dt),
                                         None if x_true is None else self._x_ptr)
         if code:
             self._fail(code, y, u, dt)
@@ -129,7 +129,7 @@ class NativeEstimator:
         y, u, dt = (np.ascontiguousarray(a, dtype=float) for a in (y, u, dt))
         out = np.empty_like(y)
         code = ctypes.c_int()
-        self._lib.estimator_replay(self._native.ptr, y.shape[0], y.ctypes.data, u.ctypes.data,
+        self._lib.estimator_replay(self.native.ptr, y.shape[0], y.ctypes.data, u.ctypes.data,
                                    dt.ctypes.data, out.ctypes.data, code)
         return out
 
@@ -147,7 +147,7 @@ class NativeEstimator:
             raise ConfigError(f"{self.name}: cannot design its filter for dt = {dt}")
         if code == NEEDS_TRUTH:
             raise ConfigError("state feedback needs the true velocity: pass x_true")
-        joint = int(self._native.get("failed_joint"))
+        joint = int(self.native.get("failed_joint"))
         raise DivergedError(self.failure_message(code, y, dt),
                             joint=None if joint < 0 else joint, quantity=self.name)
 
@@ -174,11 +174,11 @@ class FrictionCompensated:
         self.inner, self.friction = inner, friction
         self.offset = None if offset is None else check_vector("torque offset", offset, inner.nv)
         self.name, self.nv = inner.name, inner.nv
-        native = inner._native
+        native = inner.native
         native.lib.estimator_compensate(native.ptr, None if friction is None
                                         else friction.native.ptr)
         native.set(offset=[] if self.offset is None else self.offset)
-        self._native = native
+        self.native = native
 
     def reset(self, y0, xh0=None, **kwargs) -> None:
         self.inner.reset(y0, xh0, **kwargs)

@@ -44,7 +44,7 @@ class FiniteDifference(NativeEstimator):
         self.kind = "finite_difference" if order == 1 else "butterworth"
         super().__init__(nv)
         self.cutoff_hz, self.order, self.rate_hz = cutoff_hz, order, rate_hz
-        self._native.set(cutoff_hz=math.nan if cutoff_hz is None else cutoff_hz,
+        self.native.set(cutoff_hz=math.nan if cutoff_hz is None else cutoff_hz,
                          rate_hz=math.nan if rate_hz is None else rate_hz)
 
     def failure_message(self, code: int, y, dt) -> str:

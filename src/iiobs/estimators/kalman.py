@@ -30,17 +30,17 @@ class KinematicKalman(NativeEstimator):
         self.position_noise = positive(self.who, "position_noise (rad)", position_noise)
         self.process_noise = positive(self.who, "process_noise", process_noise)
         super().__init__(nv, robot)
-        self._native.set(position_noise=self.position_noise, process_noise=self.process_noise)
+        self.native.set(position_noise=self.position_noise, process_noise=self.process_noise)
 
     @property
     def covariance(self) -> np.ndarray:
         """The 3 x 3 covariance every joint shares."""
-        return self._native.view("P").reshape(3, 3).copy()
+        return self.native.view("P").reshape(3, 3).copy()
 
     @property
     def state(self) -> np.ndarray:
         """(q, qdot, third state) per joint, 3 x nv."""
-        return self._native.view("x").reshape(3, self.nv).copy()
+        return self.native.view("x").reshape(3, self.nv).copy()
 
 
 class ModelKalman(KinematicKalman):

@@ -36,4 +36,4 @@ class LevantDifferentiator(NativeEstimator):
         self.lipschitz = positive(who, "lipschitz", lipschitz)
         self.lam0, self.lam1 = positive(who, "lam0", lam0), positive(who, "lam1", lam1)
         super().__init__(nv)
-        self._native.set(lipschitz=self.lipschitz, lam0=self.lam0, lam1=self.lam1)
+        self.native.set(lipschitz=self.lipschitz, lam0=self.lam0, lam1=self.lam1)

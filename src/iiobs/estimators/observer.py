@@ -109,13 +109,13 @@ class AugmentedIIObserver(NativeEstimator):
         self.bounds = bounds
         self.cr, self.kr, self.eps, self.alpha, self.k = cr, kr, eps, alpha, k
         self.kx_max, self.bandwidth_hz, self.disturbance_hz = kx_max, bandwidth_hz, disturbance_hz
-        self._native.set(lam1=bounds.lam1, lam2=bounds.lam2, c=bounds.c, cr=cr, kr=kr, eps=eps,
+        self.native.set(lam1=bounds.lam1, lam2=bounds.lam2, c=bounds.c, cr=cr, kr=kr, eps=eps,
                          alpha=alpha, k=k, kx_max=math.inf if kx_max is None else kx_max,
                          wd=0.0 if disturbance_hz is None else 2 * math.pi * disturbance_hz)
         #: The n + 2 observer states, stored as (xh, r, sh); see the module docstring.
-        self._z = self._native.view("z")
-        self._y = self._native.view("y")
-        self._d = self._native.view("d")
+        self._z = self.native.view("z")
+        self._y = self.native.view("y")
+        self._d = self.native.view("d")
         self.reset(np.zeros(self.nv))
 
     # ---- state -------------------------------------------------------------------------
@@ -131,7 +131,7 @@ class AugmentedIIObserver(NativeEstimator):
         sh0 = float(xh0 @ xh0) if sh0 is None else sh0
         if not (math.isfinite(sh0) and sh0 >= -self.eps):
             raise ConfigError(f"sh0 must be >= -eps = {-self.eps}, got {sh0!r}")
-        self._native.set(r0=r0, sh0=sh0)
+        self.native.set(r0=r0, sh0=sh0)
         super().reset(y0, xh0)
 
     @property
@@ -157,7 +157,7 @@ class AugmentedIIObserver(NativeEstimator):
     def gains(self, r: float, sh: float, sigma: float) -> tuple[float, float]:
         """(kx(r, sh), k_sigma(sigma, r, kx)) of Eq. 3 (1/s), kx capped at kx_max."""
         out = np.zeros(2)
-        self._lib.observer_gains(self._native.ptr, float(r), float(sh), float(sigma),
+        self._lib.observer_gains(self.native.ptr, float(r), float(sh), float(sigma),
                                  out.ctypes.data)
         return float(out[0]), float(out[1])
 
@@ -193,7 +193,7 @@ class AugmentedIIObserver(NativeEstimator):
         s = np.ascontiguousarray(self.state if state is None
                                  else check_vector("state", state, n + 2))
         out = np.empty(n + 2)
-        self._lib.observer_derivative(self._native.ptr, y.ctypes.data, u.ctypes.data,
+        self._lib.observer_derivative(self.native.ptr, y.ctypes.data, u.ctypes.data,
                                       s.ctypes.data, out.ctypes.data)
         return out
 
@@ -218,6 +218,6 @@ class AugmentedIIObserver(NativeEstimator):
         M = self.robot.mass_matrix(self._y) if mass_matrix is None else mass_matrix
         M = np.asfortranarray(M, dtype=float)
         out = np.zeros(5)
-        self._lib.estimator_observer_log(self._native.ptr, v.ctypes.data, M.ctypes.data,
+        self._lib.estimator_observer_log(self.native.ptr, v.ctypes.data, M.ctypes.data,
                                          out.ctypes.data)
         return float(out[4])

@@ -46,7 +46,7 @@ ROLES = ("master", "slave")
 def native_estimator(estimator) -> Native | None:
     """The engine's component of a built-in estimator; None for a class of your own."""
     est = builtin(estimator)
-    return None if est is None else est._native
+    return None if est is None else est.native
 
 
 def driver_for(tele: Teleoperator) -> tuple[str, str | None]:
@@ -94,7 +94,7 @@ class _Run:
             run.set(**{f"k_{role}": side.k, f"q_{role}": q0[s], f"v_{role}": v0[s],
                        f"interaction_{role}": kind, f"frame_{role}": side.frame_id})
             if kind == WALL:
-                run.set(**{f"point_{role}": force._point, f"normal_{role}": force._normal,
+                run.set(**{f"point_{role}": force.point, f"normal_{role}": force.normal,
                            f"stiffness_{role}": force.stiffness, f"damping_{role}": force.damping})
             est = native_estimator(side.estimator)
             self.external.append(est is None)
