@@ -17,7 +17,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import iiobs
-from iiobs.bounds import cached_bounds, estimate_bounds
+import pinocchio as pin
+from iiobs.model.bounds import cached_bounds, estimate_bounds
 from iiobs.cli import main
 
 CORPUS = Path(__file__).parent / "urdf"
@@ -101,7 +102,7 @@ def test_the_suggested_way_forward_works(name, extra, text, capsys):
 def test_frames_are_chosen_by_type_when_names_repeat():
     r = iiobs.load_robot(CORPUS / "duplicate_frame_names.urdf", frame="right_hand")
     frame = r.model.frames[r.frame_index]
-    assert frame.name == "right_hand" and frame.type == iiobs.robot.pin.FrameType.BODY
+    assert frame.name == "right_hand" and frame.type == pin.FrameType.BODY
     with pytest.raises(iiobs.IiobsError, match=r"unknown frame 'right_hnd'; did you mean "
                                                r"right_hand.*\(frames: .*link1"):
         iiobs.load_robot(CORPUS / "duplicate_frame_names.urdf", frame="right_hnd")

@@ -9,7 +9,7 @@ import pytest
 
 import iiobs
 from conftest import estimated_bounds, random_state, robot
-from iiobs.bounds import tensor_norm
+from iiobs.model.bounds import tensor_norm
 from iiobs.cli import main
 
 

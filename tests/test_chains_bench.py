@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 import iiobs
+from iiobs.model.robot import BUNDLED_ROBOTS_DIR
 from iiobs.bench import report, step_costs
-from iiobs.chains import serial_chain_urdf, write_chain
+from iiobs.model.chains import serial_chain_urdf, write_chain
 
 
 @pytest.mark.parametrize("n", [1, 2, 7, 50])
@@ -23,7 +24,7 @@ def test_chain_is_a_realistic_arm(n, tmp_path):
 
 def test_bundled_chains_match_the_generator():
     for n in (2, 5, 10, 20, 35, 50):
-        assert (iiobs.robot.BUNDLED_ROBOTS_DIR / f"chain_{n}.urdf").read_text() == serial_chain_urdf(n)
+        assert (BUNDLED_ROBOTS_DIR / f"chain_{n}.urdf").read_text() == serial_chain_urdf(n)
 
 
 def test_chain_length_is_validated():

@@ -13,7 +13,8 @@ from conftest import PAPER_BOUNDS, robot, true_trajectory, wobble
 from iiobs.cli import main
 from iiobs.estimators import (AugmentedIIObserver, FiniteDifference, KinematicKalman,
                               LevantDifferentiator, ModelKalman, build)
-from iiobs.estimators.tuning import Trajectory, errors, replay, settled, tune
+from iiobs.estimators.tuning import replay, tune
+from iiobs.logs import Trajectory, errors, settled
 from iiobs.scenario import arm_scenario, observer_parameters, resolve, simulate
 from iiobs.teleop import Teleoperator
 
@@ -238,7 +239,7 @@ def test_trajectory_from_a_log_drops_stale_samples_and_segments():
 
 
 def test_phases_split_the_run_at_contact_changes():
-    from iiobs.metrics import phase_masks
+    from iiobs.teleop.metrics import phase_masks
     from iiobs.scenario import paper_scenario
 
     res = simulate(resolve(paper_scenario()), "finite_difference", duration=7.0)
@@ -297,7 +298,7 @@ def test_cli_tune_on_a_log_and_bad_logs(tmp_path, capsys):
 
 
 def test_local_polynomial_derivative_is_exact_on_quadratics():
-    from iiobs.estimators.tuning import local_polynomial_derivative
+    from iiobs.logs import local_polynomial_derivative
 
     rng = np.random.default_rng(0)
     t = np.cumsum(rng.uniform(0.8e-3, 1.6e-3, 200))

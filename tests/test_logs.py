@@ -9,8 +9,10 @@ import numpy as np
 import pytest
 
 import iiobs
+from iiobs.model.robot import BUNDLED_ROBOTS_DIR
+import pinocchio as pin
 from iiobs.cli import main
-from iiobs.identify import from_log_cholesky, pseudo_inertia, to_log_cholesky
+from iiobs.model.identify import from_log_cholesky, pseudo_inertia, to_log_cholesky
 from iiobs.logs import load_log
 from iiobs.scenario import paper_scenario, resolve, simulate
 
@@ -106,7 +108,7 @@ def test_log_cholesky_round_trip_and_consistency():
         assert pi[0] > 0 and np.all(np.linalg.eigvalsh(pseudo_inertia(pi)) > 0)
         np.testing.assert_allclose(from_log_cholesky(to_log_cholesky(pi)), pi, rtol=1e-6,
                                    atol=1e-9)
-        inertia = iiobs.robot.pin.Inertia.FromDynamicParameters(pi)
+        inertia = pin.Inertia.FromDynamicParameters(pi)
         d = np.linalg.eigvalsh(inertia.inertia)
         assert d.min() > 0 and d[0] + d[1] >= d[2] - 1e-12
 
@@ -118,7 +120,7 @@ def test_identify_recovers_a_simulated_arm_to_the_noise_floor(tmp_path, capsys):
     report = json.loads(out.with_suffix(".identify.json").read_text())
     assert max(report["rms_after"]) <= 1.2 * NOISE and max(report["rms_before"]) > 10 * NOISE
     # only the <inertial> elements changed, and the file loads with its friction
-    original = (iiobs.robot.BUNDLED_ROBOTS_DIR / "planar_2dof.urdf").read_text()
+    original = (BUNDLED_ROBOTS_DIR / "planar_2dof.urdf").read_text()
     strip = lambda s: [ln for ln in s.splitlines() if not any(  # noqa: E731
         k in ln for k in ("<inertial", "</inertial", "<origin", "<mass", "<inertia "))]
     assert strip(out.read_text()) == strip(original)

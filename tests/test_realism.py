@@ -13,7 +13,7 @@ from conftest import random_state, robot
 from iiobs.cli import main
 from iiobs.teleop import PDGains
 from iiobs.teleop import ConstantDelay
-from iiobs.friction import FrictionModel
+from iiobs.model.friction import FrictionModel
 from iiobs.teleop import PacketChannel
 from iiobs.realism import (ChannelSpec, FrictionSpec, JointSensor, PlantSpec, Realism,
                            SensorSpec, arm_mass,

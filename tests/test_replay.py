@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from iiobs.cli import main
-from iiobs.replay import _frame_indices, screenshot
+from iiobs.outputs.replay import _frame_indices, screenshot
 
 CORPUS = Path(__file__).parent / "urdf"
 needs_chromium = pytest.mark.skipif(shutil.which("chromium") is None,

@@ -17,7 +17,7 @@ import pytest
 from scipy import stats
 
 from iiobs.cli import main
-from iiobs.sweep import aggregate, load_sweep, run_sweep
+from iiobs.studies.sweep import aggregate, load_sweep, run_sweep
 
 CORPUS = Path(__file__).parent / "urdf"
 
@@ -155,7 +155,7 @@ def test_bad_top_level_keys_and_metrics(tmp_path, capsys):
 
 
 def test_points_that_would_share_a_result_file_are_refused(tmp_path, capsys):
-    from iiobs.robot import BUNDLED_ROBOTS_DIR
+    from iiobs.model.robot import BUNDLED_ROBOTS_DIR
 
     copy = tmp_path / "planar_2dof.urdf"
     copy.write_text((BUNDLED_ROBOTS_DIR / "planar_2dof.urdf").read_text())
@@ -165,7 +165,7 @@ def test_points_that_would_share_a_result_file_are_refused(tmp_path, capsys):
 
 
 def test_a_diverged_point_is_recorded_as_diverged_not_failed(tmp_path):
-    from iiobs.sweep import write_summary
+    from iiobs.studies.sweep import write_summary
 
     text = """
 duration = 1.0

@@ -177,7 +177,7 @@ def test_cli_run_bad_input_is_one_line(args, text, tmp_path, capsys):
 
 
 def test_compare_two_arms_writes_the_table(tmp_path):
-    from iiobs.compare import COLUMNS, compare
+    from iiobs.studies.compare import COLUMNS, compare
 
     kinds = ("state", "observer", "finite_difference", "levant")
     # the registry's default knobs: tuning in the loop is tested with `iiobs tune`

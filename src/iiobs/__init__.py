@@ -12,8 +12,8 @@ from typing import TYPE_CHECKING
 #: command line) stays light.
 _EXPORTS = {
     "AugmentedIIObserver": ".estimators",
-    "Bounds": ".bounds",
-    "BoundsSearch": ".bounds",
+    "Bounds": ".model.bounds",
+    "BoundsSearch": ".model.bounds",
     "ConfigError": ".errors",
     "ConstantDelay": ".teleop",
     "DelayChannel": ".teleop",
@@ -22,7 +22,7 @@ _EXPORTS = {
     "EngineError": ".errors",
     "FiniteDifference": ".estimators",
     "FrictionCompensated": ".estimators",
-    "FrictionModel": ".friction",
+    "FrictionModel": ".model.friction",
     "GainCheck": ".teleop",
     "HumanForce": ".teleop",
     "IiobsError": ".errors",
@@ -36,7 +36,7 @@ _EXPORTS = {
     "PDGains": ".teleop",
     "PacketChannel": ".teleop",
     "Realism": ".realism",
-    "Robot": ".robot",
+    "Robot": ".model.robot",
     "SinusoidalDelay": ".teleop",
     "TeleopResult": ".teleop",
     "Teleoperator": ".teleop",
@@ -44,13 +44,13 @@ _EXPORTS = {
     "TrueVelocity": ".estimators",
     "VelocityEstimator": ".estimators",
     "Wall": ".teleop",
-    "bundled_robot_names": ".robot",
-    "cached_bounds": ".bounds",
+    "bundled_robot_names": ".model.robot",
+    "cached_bounds": ".model.bounds",
     "check_gains": ".teleop",
     "design_damping": ".teleop",
     "driver_for": ".teleop",
-    "estimate_bounds": ".bounds",
-    "load_robot": ".robot",
+    "estimate_bounds": ".model.bounds",
+    "load_robot": ".model.robot",
     "realism_from_table": ".realism",
     "simulate_batch": ".teleop",
 }
@@ -70,15 +70,15 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:
-    from .bounds import Bounds, BoundsSearch, cached_bounds, estimate_bounds
+    from .model.bounds import Bounds, BoundsSearch, cached_bounds, estimate_bounds
     from .errors import (ConfigError, DivergedError, EngineError, IiobsError, InputError, LogError,
                          ModelError)
     from .estimators import (AugmentedIIObserver, FiniteDifference, FrictionCompensated,
                              KinematicKalman, LevantDifferentiator, ModelKalman, TrueVelocity,
                              VelocityEstimator)
-    from .friction import FrictionModel
+    from .model.friction import FrictionModel
     from .realism import Realism, realism_from_table
-    from .robot import Robot, bundled_robot_names, load_robot
+    from .model.robot import Robot, bundled_robot_names, load_robot
     from .teleop import (ConstantDelay, DelayChannel, DelayProfile, GainCheck, HumanForce,
                          JitterDelay, PacketChannel, PDGains, SinusoidalDelay, TeleopResult,
                          Teleoperator, TraceDelay, Wall, check_gains, design_damping, driver_for,

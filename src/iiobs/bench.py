@@ -24,11 +24,11 @@ import numpy as np
 import pinocchio as pin
 
 from . import native
-from .bounds import Bounds, cached_bounds
-from .chains import write_chain
+from .model.bounds import Bounds, cached_bounds
+from .model.chains import write_chain
 from .estimators import ESTIMATORS, AugmentedIIObserver, FiniteDifference, build
 from .realism import PRESET_NAMES
-from .robot import load_robot
+from .model.robot import load_robot
 from .scenario import arm_scenario, paper_scenario, prepare_run, resolve, run_prepared
 
 PANDA_FINGERS = ["panda_finger_joint1", "panda_finger_joint2"]
@@ -295,7 +295,7 @@ def sweep_throughput(points: int = 8, seconds: float = 2.0) -> list[dict]:
     """Points per minute of one grid (the paper's scenario, ``seconds`` per run, realism
     typical, one seed per point) on 1 and 2 local processes and a 2-process Dask
     LocalCluster; each executor's start-up included, as a user pays it."""
-    from .sweep import parse_sweep, run_sweep
+    from .studies.sweep import parse_sweep, run_sweep
 
     sweep = parse_sweep({"duration": seconds, "base": {"control": {"log_every": 10}},
                          "axes": {"realism": ["typical"], "seed": list(range(points))}},

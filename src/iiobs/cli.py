@@ -19,7 +19,7 @@ from .schema import json_default
 
 
 def _cmd_bounds(args: argparse.Namespace) -> int:
-    from .bounds import cached_bounds
+    from .model.bounds import cached_bounds
 
     _require_positive("--budget", args.budget, "seconds")
     robot = _load(args, args.source)
@@ -49,7 +49,7 @@ def _cmd_bounds(args: argparse.Namespace) -> int:
 
 def _load(args: argparse.Namespace, source: str):
     """The robot of a command's robot options (see :func:`_robot_options`)."""
-    from .robot import load_robot
+    from .model.robot import load_robot
 
     return load_robot(source, locked_joints=args.lock, chain=args.chain, armature=args.armature,
                       frame=args.frame)
@@ -99,12 +99,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from .scenario import resolve, scenario_data, simulate
 
     if args.tuned:
-        from .tune import load_tuned, tuned_knobs
+        from .scenario import load_tuned, tuned_knobs
 
         scenario.knobs = tuned_knobs(load_tuned(args.tuned), args.tuned, scenario)
     setup = resolve(scenario, progress=True)
-    from .metrics import compare_q1
-    from .plots import run_figures
+    from .teleop.metrics import compare_q1
+    from .outputs.plots import run_figures
 
     feedbacks = ["state", "observer"] if args.feedback == "both" else [args.feedback]
     runs = {}
@@ -138,7 +138,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(f"state vs observer q_m1 RMS difference: {metrics['state_vs_observer_q1_rms']:.3g} rad")
     print(f"wrote {out}/metrics.json, logs (npz, csv) and {len(figures)} figures")
     if args.replay:
-        from .replay import write_replay
+        from .outputs.replay import write_replay
 
         try:  # the run's results are written: a replay that cannot be made only warns
             info = write_replay(out)
@@ -154,7 +154,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
-    from .compare import compare, parse_pairs
+    from .studies.compare import compare, parse_pairs
 
     _require_positive("--duration", args.duration, "seconds")
     _require_positive("--rate", args.rate, "Hz")
@@ -171,7 +171,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
-    from .replay import write_replay
+    from .outputs.replay import write_replay
 
     _require_positive("--fps", args.fps, "frames per second")
     _require_positive("--budget-mb", args.budget_mb, "MB")
@@ -191,7 +191,7 @@ def _replay_line(info) -> str:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from .sweep import load_sweep, run_sweep, write_summary
+    from .studies.sweep import load_sweep, run_sweep, write_summary
 
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f"--workers must be >= 1, got {args.workers}")
@@ -224,7 +224,8 @@ def _realism_line(r: dict) -> str:
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
-    from .tune import tunable, tune_on_run, tuned_document
+    from .scenario import tuned_document
+    from .studies.tune import tunable, tune_on_run
 
     out = output_folder(args.out)
     names = args.estimators
@@ -254,8 +255,8 @@ def _cmd_tune(args: argparse.Namespace) -> int:
 
 def _log_setup(args: argparse.Namespace):
     """The log, its robot (width checked), trajectory, references and observer parameters."""
-    from .bounds import cached_bounds
-    from .estimate import references, trajectory
+    from .model.bounds import cached_bounds
+    from .studies.estimate import references, trajectory
     from .logs import check_width, load_log
 
     if not args.robot:
@@ -272,7 +273,7 @@ def _log_setup(args: argparse.Namespace):
 
 
 def _log_summary(log, robot, traj, n_stale, args, refs) -> str:
-    from .estimate import DEGREE, HALF_WINDOW
+    from .studies.estimate import DEGREE, HALF_WINDOW
 
     stale = (f"{n_stale} stale samples dropped" if args.stale == "drop"
              else f"{n_stale} stale samples kept")
@@ -289,7 +290,7 @@ def _log_summary(log, robot, traj, n_stale, args, refs) -> str:
 
 
 def _tune_log(args: argparse.Namespace, out: Path, names) -> int:
-    from .tune import tune_on_log
+    from .studies.tune import tune_on_log
 
     log, robot, traj, n_stale, refs, observer = _log_setup(args)
     train_until = args.train_until
@@ -310,8 +311,8 @@ def _tune_log(args: argparse.Namespace, out: Path, names) -> int:
 
 
 def _cmd_estimate(args: argparse.Namespace) -> int:
-    from .estimate import evaluate, tune_knobs, write_report
-    from .friction import load_friction
+    from .studies.estimate import evaluate, tune_knobs, write_report
+    from .model.friction import load_friction
 
     out = output_folder(args.out)
     _require_positive("--settle", args.settle, "seconds")
@@ -324,7 +325,7 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
     knobs: dict = {}
     note = "knobs at their defaults"
     if args.tuned:
-        from .tune import load_tuned
+        from .scenario import load_tuned
 
         knobs = _checked_knobs(load_tuned(args.tuned)["knobs"], args.tuned)
         note = f"knobs from {args.tuned}"
@@ -350,9 +351,9 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
 
 
 def _cmd_identify(args: argparse.Namespace) -> int:
-    from .estimate import trajectory
-    from .friction import save_friction
-    from .identify import identify, write_urdf
+    from .studies.estimate import trajectory
+    from .model.friction import save_friction
+    from .model.identify import identify, write_urdf
     from .logs import check_width, load_log
 
     out = output_file(args.out, suffix=".urdf", what="URDF file")

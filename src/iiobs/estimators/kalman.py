@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..robot import Robot
+from ..model.robot import Robot
 from .base import NativeEstimator, positive
 
 

@@ -30,9 +30,9 @@ import math
 
 import numpy as np
 
-from ..bounds import Bounds
+from ..model.bounds import Bounds
 from ..errors import ConfigError
-from ..robot import Robot
+from ..model.robot import Robot
 from .base import MODEL_NOT_FINITE, NativeEstimator, check_vector
 
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from ..errors import ConfigError
-from ..robot import Robot
+from ..model.robot import Robot
 from .base import FrictionCompensated, NativeEstimator, TrueVelocity, VelocityEstimator
 from .differences import FiniteDifference
 from .kalman import KinematicKalman, ModelKalman

@@ -14,8 +14,8 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import ModelError
-from ..friction import FrictionModel
-from ..robot import Robot
+from ..model.friction import FrictionModel
+from ..model.robot import Robot
 from .config import FrictionSpec, PlantSpec, Realism, stream
 
 #: Radius (m) of the solid sphere a payload is modelled as.

@@ -23,9 +23,9 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..estimators import VelocityEstimator, check_vector
-from ..friction import FrictionModel
+from ..model.friction import FrictionModel
 from ..realism import Realism, realize
-from ..robot import Robot
+from ..model.robot import Robot
 from .controller import GainCheck, PDGains, check_gains
 from .delay import ConstantDelay, DelayProfile
 from .environment import HumanForce, Wall

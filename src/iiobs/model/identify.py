@@ -26,8 +26,8 @@ import numpy as np
 import pinocchio as pin
 from scipy import optimize
 
-from .errors import ConfigError, LogError, ModelError
-from .estimators.tuning import Trajectory, local_polynomial_derivative
+from ..errors import ConfigError, LogError, ModelError
+from ..logs.trajectory import Trajectory, local_polynomial_derivative
 from .friction import FrictionModel
 from .robot import Robot
 

@@ -14,12 +14,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ConfigError
-from .estimators import KINDS, build
-from .estimators.tuning import Trajectory, errors, local_polynomial_derivative, replay, tune
-from .friction import FrictionModel
-from .logs import LogData
-from .progress import Progress
+from ..errors import ConfigError
+from ..estimators import KINDS, build
+from ..estimators.tuning import replay, tune
+from ..logs.trajectory import Trajectory, errors, local_polynomial_derivative
+from ..model.friction import FrictionModel
+from ..logs import LogData
+from ..progress import Progress
 
 HALF_WINDOW, DEGREE = 10, 2
 

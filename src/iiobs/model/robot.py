@@ -17,11 +17,11 @@ from typing import Sequence
 import numpy as np
 import pinocchio as pin
 
-from .errors import ModelError
+from ..errors import ModelError
 from .urdf import UrdfText, build_model, read_urdf
 
 #: URDF files shipped with iiobs (the paper's arm, generated chains), by stem name.
-BUNDLED_ROBOTS_DIR = Path(__file__).with_name("robots")
+BUNDLED_ROBOTS_DIR = Path(__file__).parents[1] / "robots"
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 

@@ -19,8 +19,8 @@ import numpy as np
 import pinocchio as pin
 from threadpoolctl import threadpool_limits
 
-from .progress import Progress
-from .errors import ConfigError, IiobsError, ModelError
+from ..progress import Progress
+from ..errors import ConfigError, IiobsError, ModelError
 from .robot import Robot
 
 

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import LogError
+from ..errors import LogError
 
 
 @dataclass(frozen=True)

@@ -26,8 +26,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .errors import ConfigError
-from .robot import Robot
+from ..errors import ConfigError
+from ..model.robot import Robot
 
 #: m of arrow per N of human force
 ARROW_SCALE = 0.02
@@ -161,7 +161,7 @@ def write_replay(run_dir: str | Path, out: str | Path | None = None, feedback: s
     there) to the end; when the page would exceed ``budget_mb`` the frame rate is lowered
     (subsampling; the end of the run is always kept).
     """
-    from .scenario import parse_scenario, resolve
+    from ..scenario import parse_scenario, resolve
 
     began = time.perf_counter()
     run_dir = Path(run_dir)

@@ -9,16 +9,15 @@ are evaluated on others: :func:`tuned_knobs` refuses a training seed. Logs are t
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 import numpy as np
 
-from .errors import ConfigError, LogError
+from ..errors import LogError
 from .estimate import evaluate, tune_knobs
-from .estimators import KINDS
-from .estimators.tuning import Trajectory, Tuned, search
-from .scenario import Scenario, parse_knobs, prepare_run, resolve, run_prepared
-from .schema import read_json_object
+from ..estimators import KINDS
+from ..estimators.tuning import Tuned, search
+from ..logs.trajectory import Trajectory
+from ..scenario import Scenario, prepare_run, resolve, run_prepared, tuned_document
 
 #: Training runs are this long at most (s): each candidate setting is one such run per training
 #: seed, and the default scenarios' first contact and its transient happen within it.
@@ -89,36 +88,6 @@ def _score(run) -> float:
         return np.inf
     err = (run["xh_master"] - run["qd_master"])[run.t > 0.5]
     return float(np.sqrt(np.mean(err**2)))
-
-
-def tuned_document(tuned: dict[str, Tuned], source: dict) -> dict:
-    return {"source": source, "knobs": {n: t.knobs for n, t in tuned.items()},
-            "train_rms": {n: t.rms for n, t in tuned.items()},
-            "evaluations": {n: t.evaluations for n, t in tuned.items()}}
-
-
-def load_tuned(path: str | Path) -> dict:
-    """A tuned-settings file written by ``iiobs tune`` (its knobs checked by the scenario)."""
-    doc = read_json_object(path, "tuned-settings file")
-    if not (isinstance(doc.get("knobs"), dict)
-            and isinstance(doc.get("source"), dict)):
-        raise ConfigError(f"{path}: not a tuned-settings file (needs 'source' and 'knobs')")
-    return doc
-
-
-def tuned_knobs(doc: dict, where: str, scenario: Scenario) -> dict:
-    """The knobs of a tuned-settings document for ``scenario``, refused if they were tuned on
-    the run it is (same arm, realism preset and a training seed)."""
-    src = doc["source"]
-    realism = scenario.realism
-    trained = src.get("seeds", [src.get("seed")])
-    if (src.get("kind") == "run" and realism.seed in trained
-            and src.get("realism") == realism.preset
-            and src.get("master") == Path(scenario["robots"]["master"]).stem):
-        raise ConfigError(f"{where}: tuned on {src['master']} under {src['realism']} with seeds "
-                          f"{', '.join(map(str, trained))}, which include {realism.seed}; "
-                          "evaluate on another --seed")
-    return parse_knobs(doc["knobs"], where)
 
 
 def tune_on_log(traj: Trajectory, robot, names, train_until: float, observer: dict,

@@ -32,10 +32,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..errors import ConfigError, IiobsError
-from ..estimators import KINDS
-from ..scenario import arm_scenario, load_scenario, paper_scenario, parse_scenario, scenario_data
-from ..schema import read_toml
+from ...errors import ConfigError, IiobsError
+from ...estimators import KINDS
+from ...scenario import arm_scenario, load_scenario, paper_scenario, parse_scenario, scenario_data
+from ...schema import read_toml
 
 #: Axes with a name of their own; any other axis is a dotted scenario key.
 NAMED_AXES = ("robot", "estimator", "realism", "seed", "rate")
@@ -159,7 +159,7 @@ def parse_sweep(data: dict, source: str, folder: Path = Path(".")) -> Sweep:
     base_file = base.pop("scenario", None)
     knobs_doc = None
     if data.get("knobs_from") is not None:
-        from ..tune import load_tuned  # noqa: PLC0415 (tune imports scenarios; only when asked)
+        from ...scenario import load_tuned
 
         knobs_path = Path(data["knobs_from"])
         if not knobs_path.is_absolute() and not knobs_path.is_file():
@@ -187,7 +187,7 @@ def parse_sweep(data: dict, source: str, folder: Path = Path(".")) -> Sweep:
 def _check_axes(axes, base_file, base, estimator, duration, knobs_doc, source, folder) -> None:
     """Each axis value on its own over the first value of the others, and each robot loaded,
     so that a bad value is named with its axis before the grid is expanded."""
-    from ..robot import load_robot
+    from ...model.robot import load_robot
 
     first = {axis: values[0] for axis, values in axes.items()}
     for axis, values in axes.items():
@@ -209,7 +209,7 @@ def _check_axes(axes, base_file, base, estimator, duration, knobs_doc, source, f
 def _knobs_document(path: Path, load_tuned) -> dict:
     """An ``iiobs tune`` file (knobs for every point), or ``iiobs compare``'s tuned.json
     (robot -> realism preset -> such a file)."""
-    from ..schema import read_json_object
+    from ...schema import read_json_object
 
     doc = read_json_object(path, "knobs file")
     if "knobs" in doc and "source" in doc:
@@ -252,7 +252,7 @@ def _point(values: dict, base_file, base: dict, estimator: str, duration, knobs_
 
 
 def _knobs_for(doc: dict, values: dict, table: dict, source: str) -> dict:
-    from ..tune import tuned_knobs
+    from ...scenario import tuned_knobs
 
     robot = Path(str(values.get("robot", table["robots"]["master"]))).stem
     preset = table["realism"].get("preset", "ideal")

@@ -12,7 +12,7 @@ import math
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-from .errors import ModelError
+from ..errors import ModelError
 
 DENSITY = 2700.0  # kg/m^3
 AXES = ("0 0 1", "0 1 0", "0 1 0", "1 0 0")

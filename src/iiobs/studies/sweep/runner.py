@@ -21,9 +21,9 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from multiprocessing import get_context
 from pathlib import Path
 
-from ..progress import Progress
-from ..errors import ConfigError, IiobsError
-from ..schema import json_default
+from ...progress import Progress
+from ...errors import ConfigError, IiobsError
+from ...schema import json_default
 from .grid import METRICS, Point, Sweep
 
 
@@ -33,7 +33,7 @@ def simulate_points(tasks: list[dict], setups: list | None = None) -> list[tuple
     (:func:`iiobs.scenario.run_prepared`), each with the result it gets alone. ``setups``: the
     points' scenarios already resolved (by a caller that resolved them to check them first),
     else each is parsed and resolved here."""
-    from ..scenario import parse_scenario, prepare_run, resolve, run_prepared
+    from ...scenario import parse_scenario, prepare_run, resolve, run_prepared
 
     start = time.perf_counter()
     docs = [{"key": t["key"], "values": t["values"], "digest": t["digest"],

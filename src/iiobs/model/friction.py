@@ -19,8 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ConfigError
-from .schema import read_json_object
+from ..errors import ConfigError
+from ..schema import read_json_object
 
 
 def _per_joint(name: str, value, nv: int, who: str) -> np.ndarray:
@@ -70,7 +70,7 @@ class FrictionModel:
     def native(self):
         """The engine's friction component with these coefficients (the plant's and the
         estimators' friction)."""
-        from .native import Native
+        from ..native import Native
 
         model = Native("friction", self.nv)
         model.set(viscous=self.viscous, coulomb=self.coulomb, stiction=self.stiction,

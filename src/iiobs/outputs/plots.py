@@ -10,8 +10,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .metrics import estimation_error  # noqa: E402
-from .teleop import TeleopResult  # noqa: E402
+from ..teleop.metrics import estimation_error  # noqa: E402
+from ..teleop import TeleopResult  # noqa: E402
 
 
 def _save(fig, path: Path, dpi: int = 120, rect=(0, 0, 1, 1)) -> Path:

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from .teleop import TeleopResult
+from . import TeleopResult
 
 #: Times (s) at which positions are reported.
 SAMPLE_TIMES = (5.0, 10.0, 20.0, 30.0, 40.0)

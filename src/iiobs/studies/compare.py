@@ -15,11 +15,11 @@ import json
 import sys
 from pathlib import Path
 
-from .errors import ConfigError
-from .scenario import FEEDBACKS, arm_scenario, resolve, scenario_data
+from ..errors import ConfigError
+from ..scenario import FEEDBACKS, arm_scenario, resolve, scenario_data
 from .sweep.grid import Point
 from .sweep.runner import simulate_points, write_result
-from .teleop import TeleopResult
+from ..teleop import TeleopResult
 
 COLUMNS = ("robot", "nv", "realism", "estimator", "rate_hz", "lam1", "lam2", "c", "kx_min", "kx_max",
            "ks_max", "sync_error_rms", "sync_error_max", "est_error_rms",
@@ -122,8 +122,9 @@ def compare(entries: list[tuple[str, str | None]], out: str | Path, duration: fl
     registry's defaults, for tests of the machinery). Every setup is resolved before the first
     run, so bad input stops it before any simulation.
     """
-    from .plots import compare_figures, realism_overview
-    from .tune import load_tuned, tune_on_run, tuned_document, tuned_knobs
+    from ..outputs.plots import compare_figures, realism_overview
+    from ..scenario import load_tuned, tuned_document, tuned_knobs
+    from .tune import tune_on_run
 
     out = Path(out)
     doc = load_tuned(tuned) if tuned is not None else None

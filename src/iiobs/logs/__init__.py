@@ -1,0 +1,8 @@
+"""Recorded logs: reading them (CSV, NPZ, checked row by row) and the trajectory an estimator
+sees in one, with the errors and the reference derivative that score an estimate on it."""
+
+from .reading import LogData, check_width, load_log
+from .trajectory import Trajectory, errors, local_polynomial_derivative, settled
+
+__all__ = ["LogData", "Trajectory", "check_width", "errors", "load_log",
+           "local_polynomial_derivative", "settled"]

@@ -1,0 +1,1 @@
+"""What a run leaves for people: figures and the 3D replay page."""

@@ -1,0 +1,254 @@
+"""Resolving a scenario against its robots: loading them, computing what is 'auto' (bounds,
+gains, the operator's force, the wall), and checking delays, gains and realism."""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ConfigError, IiobsError
+from ..model.bounds import Bounds, cached_bounds
+from ..model.robot import Robot, load_robot
+from ..realism import Realism, realize, resolve_friction
+from ..teleop import (ConstantDelay, DelayProfile, HumanForce, JitterDelay, PDGains,
+                      SinusoidalDelay, TraceDelay, Wall, design_damping, require_same_nv)
+from .spec import Scenario
+
+def make_delay(spec: dict, source: str) -> DelayProfile:
+    kind = spec["kind"]
+    params = {k: v for k, v in spec.items() if k != "kind"}
+    if kind == "constant":
+        return ConstantDelay(params["delay"])
+    if kind == "sinusoidal":
+        return SinusoidalDelay(params["mean"], params["amplitude"], params["frequency_hz"],
+                               params["phase"])
+    if kind == "jitter":
+        return JitterDelay(**params)
+    path = Path(params["file"])
+    if not path.is_absolute() and Path(source).parent.joinpath(path).is_file():
+        path = Path(source).parent / path
+    return TraceDelay.from_csv(path)
+
+
+def vector_or_default(value, default: np.ndarray, name: str, n: int) -> np.ndarray:
+    if isinstance(value, str):
+        return default.copy()
+    arr = np.asarray(value, float)
+    if arr.shape != (n,):
+        raise ConfigError(f"{name} must have {n} entries, got {len(value)}")
+    return arr
+
+
+def mobility_axis(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, float]:
+    """The world axis (+x, +y or +z) along which the frame is lightest at q, and its effective
+    mass (kg): the largest diagonal entry of J M^-1 J^T."""
+    J = robot.frame_jacobian(q)[:3]
+    mobility = np.diag(J @ np.linalg.solve(robot.mass_matrix(q), J.T))
+    i = int(np.argmax(mobility))
+    if mobility[i] <= 0:
+        raise ConfigError(f"{robot.name}: frame '{robot.frame}' cannot move at the start pose "
+                         "(it lies on the axes of the joints before it): choose another with "
+                         "--frame (or [robots] frame), or another start ([initial] q_master)")
+    return np.eye(3)[i], 1.0 / mobility[i]
+
+
+@dataclass
+class Setup:
+    """Everything a run needs, resolved from a scenario."""
+
+    scenario: Scenario
+    master: Robot
+    slave: Robot
+    bounds_master: Bounds
+    bounds_slave: Bounds
+    gains: PDGains
+    delay_master: DelayProfile
+    delay_slave: DelayProfile
+    human: HumanForce | None
+    wall: Wall | None
+    q0_master: np.ndarray
+    q0_slave: np.ndarray
+    v0_master: np.ndarray
+    v0_slave: np.ndarray
+
+
+def _check_realism(realism: Realism, robots: dict[str, Robot], source: str) -> None:
+    """Draw the plants and size the friction models once, so that a bad payload frame or a
+    friction list of the wrong size is refused before anything runs."""
+    if realism.is_ideal:
+        return
+    for role, robot in robots.items():
+        try:
+            realize(realism, robot, role)
+            model_friction(realism, robot, f"[realism.model_friction] {role}")
+        except IiobsError as exc:
+            raise ConfigError(f"{source}: {exc}") from None
+
+
+def model_friction(realism: Realism, robot: Robot, who: str):
+    """The friction model the estimators of ``robot`` are told of (None: none)."""
+    spec = realism.model_friction
+    if spec is None:
+        return None
+    return resolve_friction(realism.friction if spec == "plant" else spec, robot, who)
+
+
+def resolve(scenario: Scenario, progress: bool = False) -> Setup:
+    """Load the robots, compute what is 'auto', and check the delays and gains. Estimated
+    bounds come from the bounds cache when the same model was seen before; ``progress`` shows
+    their search on a terminal."""
+    sc, src = scenario, scenario.source
+    rob = sc["robots"]
+    gravity = None if rob["gravity"] else (0.0, 0.0, 0.0)
+
+    def load(name: str) -> Robot:
+        robot = load_robot(name, locked_joints=rob["locked_joints"], frame=rob["frame"],
+                           gravity=gravity, chain=rob["chain"],
+                           armature=rob["armature"] or None)
+        robot.require_dynamics()
+        return robot
+
+    # Two loads even for one model: each plant needs its own Pinocchio data.
+    master = load(rob["master"])
+    slave = load(rob["slave"] or rob["master"])
+    require_same_nv(master, slave)
+    n = master.nv
+    ini = sc["initial"]
+    q0m = vector_or_default(ini["q_master"], master.q_reference, "initial q_master", n)
+    q0s = vector_or_default(ini["q_slave"], slave.q_reference, "initial q_slave", n)
+    v0m = vector_or_default(ini["v_master"], np.zeros(n), "initial v_master", n)
+    v0s = vector_or_default(ini["v_slave"], np.zeros(n), "initial v_slave", n)
+    duration = sc[""]["duration"]
+    dm, ds = make_delay(sc["delay.master"], src), make_delay(sc["delay.slave"], src)
+    dm.check(duration)
+    ds.check(duration)
+
+    ob = sc["observer"]
+    cache: dict[str, Bounds] = {}
+
+    def bounds_of(robot: Robot) -> Bounds:
+        if isinstance(ob["bounds"], dict):
+            spec = ob["bounds"]
+            unknown = set(spec) - {"lam1", "lam2", "c"}
+            if unknown or len(spec) != 3:
+                raise ConfigError(f"{src}: [observer] bounds takes lam1, lam2, c, got {sorted(spec)}")
+            return Bounds(**{k: float(v) for k, v in spec.items()})
+        if robot.name not in cache:
+            budget = None if ob["budget"] == "none" else ob["budget"]
+            cache[robot.name] = cached_bounds(robot, margin=ob["margin"], budget=budget,
+                                              progress=progress)
+        return cache[robot.name]
+
+    ctl = sc["control"]
+    rule = ctl["p"] if isinstance(ctl["p"], str) else None
+    p, omega_m, omega_s, km, ks = _gains(ctl, rule, master, slave, q0m, q0s, dm, ds)
+    dt = 1.0 / ctl["rate_hz"]
+    stiff = _damping_step(master, q0m, km, dt), _damping_step(slave, q0s, ks, dt)
+    if rule == "inertia" and max(stiff) >= 1.0:
+        warnings.warn(f"{src}: gains by p = 'inertia' would make the {ctl['rate_hz']:g} Hz loop "
+                      f"overshoot (dt x largest eigenvalue of M^-1 K = {max(stiff):.3g}; above 1 "
+                      "the held damping overshoots, above 2 it diverges): using p = "
+                      "'effective_inertia'", stacklevel=2)
+        p, omega_m, omega_s, km, ks = _gains(ctl, "effective_inertia", master, slave, q0m,
+                                             q0s, dm, ds)
+        stiff = _damping_step(master, q0m, km, dt), _damping_step(slave, q0s, ks, dt)
+    if max(stiff) >= 2.0:
+        raise ConfigError(
+            f"{src}: the damping is too stiff for the {ctl['rate_hz']:g} Hz control loop: dt x "
+            f"largest eigenvalue of M^-1 K = {max(stiff):.3g} at the start pose (must be < 2); "
+            "lower [control] p or bandwidth, set k_master/k_slave, or raise rate_hz")
+
+    def as_gain(v):
+        arr = np.atleast_1d(np.asarray(v, float))
+        return float(arr[0]) if arr.size == 1 else tuple(arr.tolist())
+
+    gains = PDGains(p=as_gain(p), k_master=as_gain(km), k_slave=as_gain(ks),
+                    omega_master=as_gain(omega_m), omega_slave=as_gain(omega_s),
+                    alpha_master=ctl["alpha_master"], alpha_slave=ctl["alpha_slave"])
+
+    hu = sc["human"]
+    human = None
+    axis = None
+    if hu["enabled"]:
+        axis, mass = mobility_axis(master, q0m)
+        if hu["axis"] != "auto":
+            axis = np.asarray(hu["axis"], float)
+            axis = axis / np.linalg.norm(axis)
+        amplitude = hu["amplitude"] if hu["amplitude"] != "auto" else hu["acceleration"] * mass
+        offset = hu["offset"] if hu["offset"] != "auto" else amplitude / 4
+        human = HumanForce(tuple(axis), amplitude, offset, hu["frequency_hz"], rob["frame"])
+    wa = sc["wall"]
+    wall = None
+    if wa["enabled"]:
+        if wa["normal"] == "human":
+            if axis is None:
+                raise ConfigError(f"{src}: [wall] normal = 'human' needs the human force enabled")
+            normal = np.asarray(axis)
+        else:
+            normal = np.asarray(wa["normal"], float) / np.linalg.norm(wa["normal"])
+        if wa["point"] == "auto":
+            point = slave.frame_position(q0s) + wa["offset"] * normal
+        else:
+            point = np.asarray(wa["point"], float)
+        wall = Wall(tuple(point), tuple(normal), wa["stiffness"], wa["damping"], rob["frame"])
+    _check_realism(sc.realism, {"master": master, "slave": slave}, src)
+    return Setup(sc, master, slave, bounds_of(master), bounds_of(slave), gains, dm, ds,
+                 human, wall, q0m, q0s, v0m, v0s)
+
+
+def _gains(ctl: dict, rule: str | None, master: Robot, slave: Robot, q0m, q0s, dm, ds):
+    """p, omega_master, omega_slave, k_master, k_slave (Eq. 14 unless given) for a rule.
+
+    Beyond the paper, per-joint p = bandwidth^2 * m_j, with omega_j = p_j / 2, the choice that
+    makes Eq. 14 cheapest for each joint; m_j (geometric mean of both arms at the start) is
+    M_jj for 'inertia', and for 'effective_inertia' 1 / (M^-1)_jj, the inertia joint j feels
+    when the others move freely: on long chains M_jj is far larger (the whole arm about the
+    shoulder) and its damping would outrun the control rate.
+    """
+    if rule is None:
+        p = np.asarray(ctl["p"], float)
+        omega_m, omega_s = ctl["omega_master"], ctl["omega_slave"]
+    else:
+        def m_of(robot: Robot, q):
+            M = robot.mass_matrix(q)
+            return np.diag(M) if rule == "inertia" else 1.0 / np.diag(np.linalg.inv(M))
+
+        p = ctl["bandwidth"] ** 2 * np.sqrt(m_of(master, q0m) * m_of(slave, q0s))
+        omega_m = omega_s = p / 2
+    km, ks = design_damping(dm.dbar, ds.dbar, p, omega_m, omega_s, ctl["alpha_master"],
+                            ctl["alpha_slave"])
+    if ctl["k_master"] != "eq14":
+        km = ctl["k_master"]
+    if ctl["k_slave"] != "eq14":
+        ks = ctl["k_slave"]
+    return p, omega_m, omega_s, km, ks
+
+
+def _damping_step(robot: Robot, q: np.ndarray, k, dt: float) -> float:
+    """dt times the largest eigenvalue of M(q)^-1 K: the damping torque, held over a control
+    period, is stable only below 2 (explicit Euler on qdd = -M^-1 K qd)."""
+    k = np.broadcast_to(np.asarray(k, float), (robot.nv,))
+    return float(dt * np.abs(np.linalg.eigvals(np.linalg.solve(robot.mass_matrix(q),
+                                                               np.diag(k)))).max())
+
+
+def observer_parameters(setup: Setup, side: str) -> dict:
+    """AugmentedIIObserver's bounds and parameters for one side of a resolved scenario."""
+    ob, ctl = setup.scenario["observer"], setup.scenario["control"]
+    # kx's alpha k r^2 / 4 term dominates the damping's energy (Eq. 13); with per-joint k the
+    # largest is the conservative scalar
+    k = np.max(np.atleast_1d(setup.gains.k_master if side == "master" else setup.gains.k_slave))
+    kx_max = ob["kx_max"]
+    if kx_max == "none":
+        kx_max = None
+    elif kx_max == "rate":
+        # Beyond the paper, off by default: cap kx at 1 / (control period): above it the update
+        # is already the model-corrected finite difference, and the cap keeps r's growth from
+        # feeding ever larger gains.
+        kx_max = ctl["rate_hz"]
+    return {"bounds": setup.bounds_master if side == "master" else setup.bounds_slave,
+            "cr": ob["cr"], "kr": ob["kr"], "eps": ob["eps"], "alpha": ctl[f"alpha_{side}"],
+            "k": float(k), "kx_max": kx_max}
