@@ -7,7 +7,8 @@ import pytest
 
 import iiobs
 from iiobs.model.robot import BUNDLED_ROBOTS_DIR
-from iiobs.bench import report, step_costs
+from iiobs.bench.measure import step_costs
+from iiobs.bench.report import report
 from iiobs.model.chains import serial_chain_urdf, write_chain
 
 
@@ -56,7 +57,7 @@ def test_bench_measures_and_reports():
 
 
 def test_calls_per_step_count_what_the_loop_calls():
-    from iiobs.bench import calls_per_step, floor_us
+    from iiobs.bench.measure import calls_per_step, floor_us
     from iiobs.scenario import paper_scenario, prepare_run, resolve
 
     setup = resolve(paper_scenario())

@@ -1,0 +1,79 @@
+"""Per-step cost against Pinocchio's own floor, scaling with n, real-time factor and memory.
+
+``iiobs bench`` (or ``python benchmarks/run.py``) measures everything in one process and one
+run, medians (or minima, for whole runs) over repetitions, and writes ``RESULTS.md`` and
+``cost_vs_n.png`` (default: the ``benchmarks/`` folder of the working directory). Ratios to the
+C++ time of the same Pinocchio calls, or to the bare ``pinocchio.aba`` call, in the same run are
+what to quote; absolute times belong to the machine printed with them.
+"""
+
+from __future__ import annotations
+
+import sys
+import tempfile
+from pathlib import Path
+
+from ..model.chains import write_chain
+from .measure import (ARMS, CHAINS, PANDA_FINGERS, batched_costs, bounds_times, estimator_costs,
+                      plant_costs, python_driver_costs, realism_step_costs, step_costs,
+                      sweep_throughput)
+from .memory import memory
+from .report import plot, report
+
+#: The heading of benchmarks/first_contact.py's section of RESULTS.md, which bench keeps.
+FIRST_CONTACT = "## First contact"
+
+
+def run(out: Path, quick: bool = False) -> str:
+    number, repeat = (2000, 5) if quick else (20000, 7)
+    names = ARMS + [(f"chain_{n}", []) for n in CHAINS]
+    print(f"per-step costs ({len(names)} robots)...", file=sys.stderr, flush=True)
+    rows = [step_costs(name, locked, number, repeat) for name, locked in names]
+    print("bounds estimation...", file=sys.stderr, flush=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        chains = [(str(write_chain(n, tmp)), []) for n in (2, 5, 10, 20, 30, 40, 50)]
+        btimes = bounds_times([("planar_2dof", []), ("ur5", []), ("panda", PANDA_FINGERS),
+                               ("talos_arm", [])] + chains)
+    print("control step per realism preset and estimator...", file=sys.stderr, flush=True)
+    real = realism_step_costs(0.5 if quick else 4.0)
+    print("the Python driver...", file=sys.stderr, flush=True)
+    drivers = python_driver_costs(0.3 if quick else 2.0)
+    print("plant integrators (40 s runs)...", file=sys.stderr, flush=True)
+    plants = plant_costs(4.0 if quick else 40.0)
+    print("batches...", file=sys.stderr, flush=True)
+    batched = batched_costs((1, 4, 16) if quick else (1, 16, 64, 256), 0.2 if quick else 0.5)
+    print("estimators...", file=sys.stderr, flush=True)
+    est = estimator_costs([("planar_2dof", []), ("panda", PANDA_FINGERS), ("chain_20", [])],
+                          number // 4, repeat)
+    print("memory of a long run...", file=sys.stderr, flush=True)
+    mem = memory(60.0 if quick else 600.0, 10)
+    print("sweep throughput...", file=sys.stderr, flush=True)
+    sweeps = sweep_throughput(4 if quick else 16, 1.0 if quick else 3.0)
+    text = report(rows, btimes, real, drivers, plants, batched, est, mem, sweeps)
+    out.mkdir(parents=True, exist_ok=True)
+    results = out / "RESULTS.md"
+    # benchmarks/first_contact.py's section (fresh-clone timings) is kept as it is
+    kept = results.read_text().partition(FIRST_CONTACT)[1:] if results.is_file() else ("", "")
+    results.write_text(text + ("\n" + "".join(kept) if kept[0] else ""))
+    plot(rows, out / "cost_vs_n.png")
+    return text
+
+
+def main(argv=None) -> int:
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="iiobs bench", description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default="benchmarks",
+                        help="folder for RESULTS.md and cost_vs_n.png (default: benchmarks)")
+    parser.add_argument("--quick", action="store_true", help="fewer repetitions (a smoke run)")
+    args = parser.parse_args(argv)
+    from ..errors import IiobsError
+    from ..paths import output_folder
+
+    try:
+        out = output_folder(args.out)
+    except IiobsError as exc:
+        print(f"iiobs bench: error: {exc}", file=sys.stderr)
+        return 2
+    print(run(out, quick=args.quick))
+    return 0
