@@ -25,8 +25,13 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 SECTION = "## First contact (a fresh clone)"
 #: Goals of issue 21 (seconds).
-GOALS = {"engine build": 90, "make setup + make demo": 240, "make test": 300,
-         "iiobs --help": 0.5, "a refusal of bad input": 0.5}
+GOALS = {
+    "engine build": 90,
+    "make setup + make demo": 240,
+    "make test": 300,
+    "iiobs --help": 0.5,
+    "a refusal of bad input": 0.5,
+}
 
 
 def _timed(cmd: list[str], cwd: Path, env: dict, log: Path) -> float:
@@ -62,13 +67,18 @@ def measure(repo: Path, log: Path) -> list[tuple[str, float, str]]:
         rows.append(("engine build", build, "python -m iiobs.native in an empty cache"))
         demo = _timed(["make", "demo"], clone, env, log)
         rows.append(("make demo", demo, "the paper's scenario, both feedbacks, figures, replay"))
-        rows.append(("make setup + make demo", setup + demo, "what a newcomer waits for the "
-                                                               "first figure"))
+        rows.append(
+            ("make setup + make demo", setup + demo, "what a newcomer waits for the first figure")
+        )
         rows.append(("make test", _timed(["make", "test"], clone, env, log), "the test suite"))
         rows.append(("iiobs --help", _best([iiobs, "--help"], clone, env, log), "median of 5"))
-        rows.append(("a refusal of bad input",
-                     _best([iiobs, "run", "no_such_robot"], clone, env, log),
-                     "iiobs run no_such_robot, median of 5"))
+        rows.append(
+            (
+                "a refusal of bad input",
+                _best([iiobs, "run", "no_such_robot"], clone, env, log),
+                "iiobs run no_such_robot, median of 5",
+            )
+        )
         # pip install outside the repository, then a run from elsewhere
         venv = tmp / "user-venv"
         subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
@@ -76,8 +86,12 @@ def measure(repo: Path, log: Path) -> list[tuple[str, float, str]]:
         install = _timed(pip + [str(clone)], tmp, env, log)
         elsewhere = tmp / "elsewhere"
         elsewhere.mkdir()
-        run = _timed([str(venv / "bin" / "iiobs"), "run", "--duration", "2", "--out", "run"],
-                     elsewhere, env, log)
+        run = _timed(
+            [str(venv / "bin" / "iiobs"), "run", "--duration", "2", "--out", "run"],
+            elsewhere,
+            env,
+            log,
+        )
         metrics = json.loads((elsewhere / "run" / "metrics.json").read_text())
         engine = metrics["observer_info"]["engine"]
         if engine != "compiled":
@@ -88,14 +102,22 @@ def measure(repo: Path, log: Path) -> list[tuple[str, float, str]]:
 
 
 def table(rows) -> str:
-    lines = [SECTION, "",
-             f"`python benchmarks/first_contact.py` on {time.strftime('%Y-%m-%d')} "
-             f"({os.cpu_count()} cores; pip's download cache warm, the engine's cache empty).", "",
-             "| step | seconds | goal | what |", "|---|---|---|---|"]
+    lines = [
+        SECTION,
+        "",
+        f"`python benchmarks/first_contact.py` on {time.strftime('%Y-%m-%d')} "
+        f"({os.cpu_count()} cores; pip's download cache warm, the engine's cache empty).",
+        "",
+        "| step | seconds | goal | what |",
+        "|---|---|---|---|",
+    ]
     for name, seconds, what in rows:
         goal = GOALS.get(name)
-        mark = "" if goal is None else (f"<= {goal:g}" + (" (met)" if seconds <= goal
-                                                          else " (NOT met)"))
+        mark = (
+            ""
+            if goal is None
+            else (f"<= {goal:g}" + (" (met)" if seconds <= goal else " (NOT met)"))
+        )
         lines.append(f"| {name} | {seconds:.2f} | {mark} | {what} |")
     return "\n".join(lines) + "\n"
 

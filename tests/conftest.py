@@ -12,13 +12,13 @@ import iiobs
 PANDA_FINGERS = ("panda_finger_joint1", "panda_finger_joint2")
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def robot(name: str) -> iiobs.Robot:
     locked = PANDA_FINGERS if name == "panda" else ()
     return iiobs.load_robot(name, locked_joints=locked)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def estimated_bounds(name: str) -> iiobs.Bounds:
     return iiobs.estimate_bounds(robot(name), samples=1024, refine=2)
 
@@ -62,8 +62,15 @@ def true_trajectory(r: iiobs.Robot, torque, q0, v0, duration: float, rtol: float
         q, v = s[:n], s[n:]
         return np.concatenate([v, r.forward_dynamics(q, v, torque(t, q, v))])
 
-    sol = solve_ivp(rhs, (0.0, duration), np.concatenate([q0, v0]), method="DOP853",
-                    rtol=rtol, atol=rtol, dense_output=True)
+    sol = solve_ivp(
+        rhs,
+        (0.0, duration),
+        np.concatenate([q0, v0]),
+        method="DOP853",
+        rtol=rtol,
+        atol=rtol,
+        dense_output=True,
+    )
     assert sol.success, sol.message
     return sol.sol
 
@@ -78,7 +85,10 @@ def wobble(r: iiobs.Robot, q_center, amplitude: float = 1.0, seed: int = 0):
 
     def torque(t, q, v):
         M = np.diag(r.mass_matrix(q))
-        return (r.gravity(q) - M * (40.0 * (q - q_center) + 8.0 * v)
-                + scale * 20.0 * np.sin(w * t + phase))
+        return (
+            r.gravity(q)
+            - M * (40.0 * (q - q_center) + 8.0 * v)
+            + scale * 20.0 * np.sin(w * t + phase)
+        )
 
     return torque

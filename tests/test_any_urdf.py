@@ -12,14 +12,15 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import iiobs
-import pinocchio as pin
-from iiobs.model.bounds import cached_bounds, estimate_bounds
 from iiobs.cli import main
+from iiobs.model.bounds import estimate_bounds
+from iiobs.model.bounds_cache import cached_bounds
 
 CORPUS = Path(__file__).parent / "urdf"
 BUDGET = 5.0
@@ -81,30 +82,49 @@ def test_bounds_of_every_corpus_file(name, capsys):
 
 @pytest.mark.parametrize("name", [n for n, (rc, _) in sorted(EXPECTED.items()) if rc == 0])
 def test_one_second_run_of_every_loadable_file(name, tmp_path, capsys):
-    rc = main(["run", str(CORPUS / f"{name}.urdf"), "--duration", "1", "--budget", str(BUDGET),
-               "--feedback", "observer", "--out", str(tmp_path)])
+    rc = main(
+        [
+            "run",
+            str(CORPUS / f"{name}.urdf"),
+            "--duration",
+            "1",
+            "--budget",
+            str(BUDGET),
+            "--feedback",
+            "observer",
+            "--out",
+            str(tmp_path),
+        ]
+    )
     out = capsys.readouterr()
     assert rc == 0, out.err
     assert "Traceback" not in out.err and "stable=True" in out.out
     assert (tmp_path / "observer.npz").is_file()
 
 
-@pytest.mark.parametrize("name, extra, text", [
-    ("point_mass_wrist", ["--armature", "0.01"], None),
-    ("zero_mass_leaf", ["--lock", "sensor_tilt"], None),
-    ("floating_base", ["--chain", "base:link3"], None),
-])
+@pytest.mark.parametrize(
+    "name, extra, text",
+    [
+        ("point_mass_wrist", ["--armature", "0.01"], None),
+        ("zero_mass_leaf", ["--lock", "sensor_tilt"], None),
+        ("floating_base", ["--chain", "base:link3"], None),
+    ],
+)
 def test_the_suggested_way_forward_works(name, extra, text, capsys):
-    assert main(["bounds", str(CORPUS / f"{name}.urdf"), "--json", *extra]) == 0, \
+    assert main(["bounds", str(CORPUS / f"{name}.urdf"), "--json", *extra]) == 0, (
         capsys.readouterr().err
+    )
 
 
 def test_frames_are_chosen_by_type_when_names_repeat():
     r = iiobs.load_robot(CORPUS / "duplicate_frame_names.urdf", frame="right_hand")
     frame = r.model.frames[r.frame_index]
     assert frame.name == "right_hand" and frame.type == pin.FrameType.BODY
-    with pytest.raises(iiobs.IiobsError, match=r"unknown frame 'right_hnd'; did you mean "
-                                               r"right_hand.*\(frames: .*link1"):
+    with pytest.raises(
+        iiobs.IiobsError,
+        match=r"unknown frame 'right_hnd'; did you mean "
+        r"right_hand.*\(frames: .*link1",
+    ):
         iiobs.load_robot(CORPUS / "duplicate_frame_names.urdf", frame="right_hnd")
 
 
@@ -115,12 +135,16 @@ def test_a_chain_selects_one_arm_of_a_tree():
     assert left.joint_names == ["left_joint1", "left_joint2", "left_joint3"]
     # the left arm's own inertia is unchanged by locking the right one (the trunk is fixed)
     q = np.array([0.3, -0.4, 0.5])
-    np.testing.assert_allclose(left.mass_matrix(q),
-                               whole.mass_matrix(np.r_[q, 0, 0, 0])[:3, :3], atol=1e-12)
+    np.testing.assert_allclose(
+        left.mass_matrix(q), whole.mass_matrix(np.r_[q, 0, 0, 0])[:3, :3], atol=1e-12
+    )
     inner = iiobs.load_robot(CORPUS / "two_arm_tree.urdf", chain="left_link1:left_link3")
     assert inner.joint_names == ["left_joint2", "left_joint3"]
-    for spec, match in [("left_link1:right_link3", "'right_link3' is not below 'left_link1'"),
-                        ("torso:", "takes ROOT:TIP"), ("torso:nowhere", "unknown frame")]:
+    for spec, match in [
+        ("left_link1:right_link3", "'right_link3' is not below 'left_link1'"),
+        ("torso:", "takes ROOT:TIP"),
+        ("torso:nowhere", "unknown frame"),
+    ]:
         with pytest.raises(iiobs.IiobsError, match=match):
             iiobs.load_robot(CORPUS / "two_arm_tree.urdf", chain=spec)
 
@@ -137,10 +161,12 @@ def test_armature_adds_to_the_mass_matrix_diagonal(rng):
     per_joint = np.linspace(0.01, 0.06, 6)
     each = iiobs.load_robot("ur5", armature=per_joint)
     q = rng.uniform(-2, 2, 6)
-    np.testing.assert_allclose(one.mass_matrix(q) - plain.mass_matrix(q), 0.05 * np.eye(6),
-                               atol=1e-12)
-    np.testing.assert_allclose(each.mass_matrix(q) - plain.mass_matrix(q), np.diag(per_joint),
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        one.mass_matrix(q) - plain.mass_matrix(q), 0.05 * np.eye(6), atol=1e-12
+    )
+    np.testing.assert_allclose(
+        each.mass_matrix(q) - plain.mass_matrix(q), np.diag(per_joint), atol=1e-12
+    )
     for bad in (-0.1, [0.1, 0.2], float("nan")):
         with pytest.raises(iiobs.IiobsError, match="armature must be one number or 6"):
             iiobs.load_robot("ur5", armature=bad)
@@ -156,8 +182,9 @@ def test_unlimited_and_non_unit_axes_are_read_as_meant():
     try:
         unit.write_text(text.replace('"0 0 2"', '"0 0 1"').replace('"0 3 4"', '"0 0.6 0.8"'))
         q = np.array([0.3, -0.7])
-        np.testing.assert_allclose(scaled.mass_matrix(q), iiobs.load_robot(unit).mass_matrix(q),
-                                   atol=1e-12)
+        np.testing.assert_allclose(
+            scaled.mass_matrix(q), iiobs.load_robot(unit).mass_matrix(q), atol=1e-12
+        )
     finally:
         unit.unlink()
 
@@ -190,29 +217,53 @@ def test_bounds_are_cached_per_model(tmp_path, monkeypatch):
     assert cached_bounds(r).lam1 == first.lam1
 
 
-FOLDER_COMMANDS = (["run", "--duration", "1"], ["tune", "--duration", "1"],
-                   ["compare", "planar_2dof", "--duration", "1"], ["sweep", "SWEEP"],
-                   ["estimate", "LOG", "--robot", "planar_2dof"], ["bench", "--quick"])
-FILE_COMMANDS = ((["identify", "LOG", "--robot", "planar_2dof"], ".urdf"),
-                 (["replay", "RUN"], ".html"))
+FOLDER_COMMANDS = (
+    ["run", "--duration", "1"],
+    ["tune", "--duration", "1"],
+    ["compare", "planar_2dof", "--duration", "1"],
+    ["sweep", "SWEEP"],
+    ["estimate", "LOG", "--robot", "planar_2dof"],
+    ["bench", "--quick"],
+)
+FILE_COMMANDS = (
+    (["identify", "LOG", "--robot", "planar_2dof"], ".urdf"),
+    (["replay", "RUN"], ".html"),
+)
 
 
 def _argv(command, tmp_path):
     (tmp_path / "sweep.toml").write_text('[axes]\nestimator = ["state"]\n')
     (tmp_path / "run").mkdir(exist_ok=True)
-    return [{"SWEEP": str(tmp_path / "sweep.toml"), "LOG": str(tmp_path / "log.npz"),
-             "RUN": str(tmp_path / "run")}.get(a, a) for a in command]
+    return [
+        {
+            "SWEEP": str(tmp_path / "sweep.toml"),
+            "LOG": str(tmp_path / "log.npz"),
+            "RUN": str(tmp_path / "run"),
+        }.get(a, a)
+        for a in command
+    ]
 
 
-@pytest.mark.parametrize("out, text", [("metrics.json", "exists and is not a folder"),
-                                       ("metrics.json/sub", "is a file, not a folder")])
+@pytest.mark.parametrize(
+    "out, text",
+    [
+        ("metrics.json", "exists and is not a folder"),
+        ("metrics.json/sub", "is a file, not a folder"),
+    ],
+)
 def test_output_paths_are_checked_before_any_work(out, text, tmp_path, capsys):
     """One rule for every command's --out, applied before reading or running anything (the
     log and the run folder here do not even exist)."""
     (tmp_path / "metrics.json").write_text("{}")
     cases = [(c, str(tmp_path / out), text) for c in FOLDER_COMMANDS]
-    cases += [(c, str(tmp_path / out / f"x{suffix}") if "/" in out else str(tmp_path / out),
-               text if "/" in out else "give the path of the") for c, suffix in FILE_COMMANDS]
+    cases += [
+        (
+            c,
+            str(tmp_path / out / f"x{suffix}") if "/" in out else str(tmp_path / out),
+            text if "/" in out else "give the path of the",
+        )
+        for c, suffix in FILE_COMMANDS
+    ]
     for command, target, expected in cases:
         start = time.perf_counter()
         assert main([*_argv(command, tmp_path), "--out", target]) == 2, command
@@ -224,8 +275,7 @@ def test_output_paths_are_checked_before_any_work(out, text, tmp_path, capsys):
 def test_missing_output_folders_are_made(tmp_path, capsys):
     for command in FOLDER_COMMANDS[:1]:
         target = tmp_path / "a" / "b"
-        assert main([*_argv(command, tmp_path), "--duration", "0.05", "--out",
-                     str(target)]) == 0
+        assert main([*_argv(command, tmp_path), "--duration", "0.05", "--out", str(target)]) == 0
         assert (target / "metrics.json").is_file()
     assert main(["replay", str(target), "--out", str(tmp_path / "c" / "d" / "page.html")]) == 0
     assert (tmp_path / "c" / "d" / "page.html").is_file()
@@ -257,8 +307,7 @@ def test_ctrl_c_keeps_the_series_computed_so_far(driver, tmp_path, capsys, monke
             return advance(runs, count, k0, k1)
 
         monkeypatch.setattr(lib, "runs_advance", interrupt_at_half_a_second)
-    assert main(["run", "--duration", "2", "--feedback", "observer", "--out",
-                 str(tmp_path)]) == 130
+    assert main(["run", "--duration", "2", "--feedback", "observer", "--out", str(tmp_path)]) == 130
     err = capsys.readouterr().err
     assert "interrupted (observer at t = 0.49" in err
     t = np.load(tmp_path / "observer.npz")["t"]
@@ -272,9 +321,11 @@ def _inertial(draw) -> str:
         return ""
     mass = 0.0 if kind == "zero" else draw(st.floats(0.01, 5.0))
     i = 0.0 if kind in ("zero", "point") else draw(st.floats(1e-4, 0.1))
-    return (f'<inertial><origin xyz="0 0 {draw(st.floats(-0.2, 0.3)):.3f}"/>'
-            f'<mass value="{mass:.4f}"/><inertia ixx="{i}" ixy="0" ixz="0" iyy="{i}" iyz="0" '
-            f'izz="{i / 2}"/></inertial>')
+    return (
+        f'<inertial><origin xyz="0 0 {draw(st.floats(-0.2, 0.3)):.3f}"/>'
+        f'<mass value="{mass:.4f}"/><inertia ixx="{i}" ixy="0" ixz="0" iyy="{i}" iyz="0" '
+        f'izz="{i / 2}"/></inertial>'
+    )
 
 
 @st.composite
@@ -282,22 +333,40 @@ def random_urdf(draw) -> str:
     n = draw(st.integers(1, 6))
     parts = ['<link name="base"/>']
     for i in range(1, n + 1):
-        parent = "base" if i == 1 else f"l{draw(st.integers(1, i - 1))}" if draw(
-            st.booleans()) else f"l{i - 1}"
+        parent = (
+            "base"
+            if i == 1
+            else f"l{draw(st.integers(1, i - 1))}"
+            if draw(st.booleans())
+            else f"l{i - 1}"
+        )
         kind = draw(st.sampled_from(["revolute", "continuous", "prismatic", "fixed"]))
         axis = draw(st.sampled_from(["0 0 1", "0 1 0", "1 0 0", "0 2 2", "1 1 0", "0 0 0"]))
-        limit = draw(st.sampled_from(["", '<limit lower="-2" upper="2" effort="1" velocity="1"/>',
-                                      '<limit effort="1" velocity="1"/>',
-                                      '<limit lower="1" upper="-1" effort="1" velocity="1"/>']))
+        limit = draw(
+            st.sampled_from(
+                [
+                    "",
+                    '<limit lower="-2" upper="2" effort="1" velocity="1"/>',
+                    '<limit effort="1" velocity="1"/>',
+                    '<limit lower="1" upper="-1" effort="1" velocity="1"/>',
+                ]
+            )
+        )
         parts.append(f'<link name="l{i}">{_inertial(draw)}</link>')
-        parts.append(f'<joint name="j{i}" type="{kind}"><parent link="{parent}"/>'
-                     f'<child link="l{i}"/><origin xyz="0 {draw(st.floats(-0.3, 0.3)):.3f} '
-                     f'{draw(st.floats(0, 0.4)):.3f}"/><axis xyz="{axis}"/>{limit}</joint>')
+        parts.append(
+            f'<joint name="j{i}" type="{kind}"><parent link="{parent}"/>'
+            f'<child link="l{i}"/><origin xyz="0 {draw(st.floats(-0.3, 0.3)):.3f} '
+            f'{draw(st.floats(0, 0.4)):.3f}"/><axis xyz="{axis}"/>{limit}</joint>'
+        )
     return '<robot name="random">' + "".join(parts) + "</robot>"
 
 
-@settings(max_examples=60, deadline=None, derandomize=True,
-          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=60,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
 @given(text=random_urdf())
 def test_random_robots_raise_nothing_but_iiobs_errors(text, tmp_path):
     path = tmp_path / "random.urdf"

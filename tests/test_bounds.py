@@ -9,8 +9,8 @@ import pytest
 
 import iiobs
 from conftest import estimated_bounds, random_state, robot
-from iiobs.model.bounds import tensor_norm
 from iiobs.cli import main
+from iiobs.model.coriolis import tensor_norm
 
 
 def brute_force_planar():
@@ -58,7 +58,9 @@ def test_estimated_bounds_hold_at_random_states(name, rng):
         y = rng.standard_normal(r.nv)
         eig = np.linalg.eigvalsh(r.mass_matrix(q))
         assert b.lam1 <= eig[0] and eig[-1] <= b.lam2
-        assert np.linalg.norm(r.coriolis_matrix(q, x) @ y) <= b.c * np.linalg.norm(x) * np.linalg.norm(y)
+        assert np.linalg.norm(r.coriolis_matrix(q, x) @ y) <= b.c * np.linalg.norm(
+            x
+        ) * np.linalg.norm(y)
 
 
 def test_tensor_norm_brackets_the_truth(rng):

@@ -8,8 +8,14 @@ import numpy as np
 import pytest
 
 import iiobs
-from iiobs.teleop import (ConstantDelay, DelayChannel, DelayProfile, JitterDelay, SinusoidalDelay,
-                         TraceDelay)
+from iiobs.teleop import (
+    ConstantDelay,
+    DelayChannel,
+    DelayProfile,
+    JitterDelay,
+    SinusoidalDelay,
+    TraceDelay,
+)
 
 
 def stream(channel, signal, dt=1e-3, duration=3.0):

@@ -85,13 +85,15 @@ def test_a_runs_draws_do_not_depend_on_its_length():
 def test_batch_members_are_their_single_runs():
     """Runs of different arms, realism draws, gains, delays, human forces and estimators in
     one call of the engine: each is bit for bit what it is alone."""
+
     def prepared():
         runs = []
         for source, preset, seed, fb, delay, amplitude in (
-                ("paper", "typical", 1, "observer", 0.05, 4.0),
-                ("paper", "ideal", 0, "finite_difference_bw2", 0.02, 6.0),
-                ("ur5", "harsh", 3, "model_kalman", 0.0, 2.0),
-                (str(URDF / "continuous.urdf"), "typical", 4, "observer_dob", 0.08, 3.0)):
+            ("paper", "typical", 1, "observer", 0.05, 4.0),
+            ("paper", "ideal", 0, "finite_difference_bw2", 0.02, 6.0),
+            ("ur5", "harsh", 3, "model_kalman", 0.0, 2.0),
+            (str(URDF / "continuous.urdf"), "typical", 4, "observer_dob", 0.08, 3.0),
+        ):
             scenario = paper_scenario() if source == "paper" else arm_scenario(source)
             run = prepare_run(resolve(scenario.with_realism(preset, seed)), fb, 1.0)
             run.tele.delay_master = SinusoidalDelay(delay / 2, delay / 2, 0.5)
@@ -107,8 +109,11 @@ def test_batch_members_are_their_single_runs():
         single = run_prepared([run])[0]
         assert "batch" not in single.info
         _assert_same(single, batch[i], 0.0)
-        assert single.metrics == {**batch[i].metrics, "wall_s": single.metrics["wall_s"],
-                                  "realtime_factor": single.metrics["realtime_factor"]}
+        assert single.metrics == {
+            **batch[i].metrics,
+            "wall_s": single.metrics["wall_s"],
+            "realtime_factor": single.metrics["realtime_factor"],
+        }
 
 
 def test_simulate_batch_is_simulate_per_run():
@@ -146,10 +151,18 @@ class HalfDifference:
 
 def test_a_users_estimator_runs_as_written_in_the_python_driver():
     robot = iiobs.load_robot("planar_2dof")
-    tele = iiobs.Teleoperator(robot, iiobs.load_robot("planar_2dof"), HalfDifference(2),
-                              HalfDifference(2), human=HumanForce(), wall=Wall())
-    assert driver_for(tele) == ("python", "the master's estimator (HalfDifference) is a "
-                                          "Python class")
+    tele = iiobs.Teleoperator(
+        robot,
+        iiobs.load_robot("planar_2dof"),
+        HalfDifference(2),
+        HalfDifference(2),
+        human=HumanForce(),
+        wall=Wall(),
+    )
+    assert driver_for(tele) == (
+        "python",
+        "the master's estimator (HalfDifference) is a Python class",
+    )
     res = tele.simulate(0.5)
     assert res.info["engine"] == "python" and res.diverged is None
     expected = 0.5 * np.diff(res["y_master"], axis=0) / 1e-3
@@ -165,16 +178,24 @@ def test_a_subclass_of_a_builtin_estimator_is_never_replaced_by_it():
             return 2.0 * super().step(y, u, dt, x_true)
 
     robot = iiobs.load_robot("planar_2dof")
-    plain = iiobs.Teleoperator(robot, robot, FiniteDifference(2, None), FiniteDifference(2, None),
-                               human=HumanForce(), wall=Wall()).simulate(0.3)
+    plain = iiobs.Teleoperator(
+        robot,
+        robot,
+        FiniteDifference(2, None),
+        FiniteDifference(2, None),
+        human=HumanForce(),
+        wall=Wall(),
+    ).simulate(0.3)
     doubled_est = Doubled(2, None)
-    tele = iiobs.Teleoperator(robot, robot, doubled_est, FiniteDifference(2, None),
-                              human=HumanForce(), wall=Wall())
+    tele = iiobs.Teleoperator(
+        robot, robot, doubled_est, FiniteDifference(2, None), human=HumanForce(), wall=Wall()
+    )
     assert driver_for(tele)[0] == "python"
     doubled = tele.simulate(0.3)
     assert doubled.info["engine"] == "python"
-    np.testing.assert_allclose(doubled["xh_master"][1:],
-                               2 * np.diff(doubled["y_master"], axis=0) / 1e-3, rtol=1e-9)
+    np.testing.assert_allclose(
+        doubled["xh_master"][1:], 2 * np.diff(doubled["y_master"], axis=0) / 1e-3, rtol=1e-9
+    )
     assert not np.allclose(doubled["q_master"], plain["q_master"])
 
 
@@ -185,8 +206,14 @@ def test_a_users_human_force_is_honoured_by_the_compiled_driver():
 
     robot = iiobs.load_robot("planar_2dof")
     bounds = iiobs.Bounds(lam1=0.3, lam2=20.0, c=5.0)
-    tele = iiobs.Teleoperator(robot, robot, iiobs.AugmentedIIObserver(robot, bounds),
-                              iiobs.AugmentedIIObserver(robot, bounds), human=Push(), wall=Wall())
+    tele = iiobs.Teleoperator(
+        robot,
+        robot,
+        iiobs.AugmentedIIObserver(robot, bounds),
+        iiobs.AugmentedIIObserver(robot, bounds),
+        human=Push(),
+        wall=Wall(),
+    )
     res = tele.simulate(0.5)
     assert res.info["engine"] == "compiled"
     expected = np.where(res.t >= 0.2, 3.0, 0.0)

@@ -11,8 +11,14 @@ import pytest
 import iiobs
 from conftest import PAPER_BOUNDS, robot, true_trajectory, wobble
 from iiobs.cli import main
-from iiobs.estimators import (AugmentedIIObserver, FiniteDifference, KinematicKalman,
-                              LevantDifferentiator, ModelKalman, build)
+from iiobs.estimators import (
+    AugmentedIIObserver,
+    FiniteDifference,
+    KinematicKalman,
+    LevantDifferentiator,
+    ModelKalman,
+    build,
+)
 from iiobs.estimators.tuning import replay, tune
 from iiobs.logs import Trajectory, errors, settled
 from iiobs.scenario import arm_scenario, observer_parameters, resolve, simulate
@@ -30,7 +36,11 @@ def _signal(kind: str, t: np.ndarray):
     f0, f1, T = 0.5, 3.0, t[-1]
     phase = 2 * math.pi * (f0 * t + (f1 - f0) * t**2 / (2 * T))
     rate = 2 * math.pi * (f0 + (f1 - f0) * t / T)
-    return np.sin(phase), rate * np.cos(phase), (2 * math.pi * f1) ** 2 + 2 * math.pi * (f1 - f0) / T
+    return (
+        np.sin(phase),
+        rate * np.cos(phase),
+        (2 * math.pi * f1) ** 2 + 2 * math.pi * (f1 - f0) / T,
+    )
 
 
 def _run(est, y: np.ndarray, dt: float = DT, nv: int = 1) -> np.ndarray:
@@ -79,7 +89,7 @@ def test_polynomials_of_each_exactness_order():
     ramp = 0.3 + 0.7 * t
     levant = _run(LevantDifferentiator(1, 5.0), ramp)
     exact_from = np.flatnonzero(np.abs(levant - 0.7) < 1e-12)
-    assert exact_from.size and np.all(np.abs(levant[exact_from[0]:] - 0.7) < 1e-12)
+    assert exact_from.size and np.all(np.abs(levant[exact_from[0] :] - 0.7) < 1e-12)
     assert t[exact_from[0]] < 1.0  # exact after finite time
     np.testing.assert_allclose(_run(FiniteDifference(1, None), ramp)[1:], 0.7, rtol=1e-9)
     quad = 0.1 + 0.5 * t + 0.9 * t**2
@@ -143,16 +153,24 @@ def test_model_kalman_uses_the_model():
     assert results["model_kalman"] < 0.05 * results["kinematic_kalman"]
 
 
-@pytest.mark.parametrize("make,text", [
-    (lambda: LevantDifferentiator(2, 0.0), "lipschitz must be a number > 0"),
-    (lambda: KinematicKalman(2, -1e-3, 1.0), "position_noise (rad) must be a number > 0"),
-    (lambda: KinematicKalman(2, 1e-3, 0.0), "process_noise must be a number > 0"),
-    (lambda: FiniteDifference(2, 600.0, order=2, rate_hz=1000.0), "above the Nyquist"),
-    (lambda: AugmentedIIObserver(robot("planar_2dof"), PAPER_BOUNDS, bandwidth_hz=-5.0),
-     "bandwidth_hz must be > 0"),
-    (lambda: build("levant", robot("planar_2dof"), {"lipschitz": -1}), "lipschitz must be"),
-    (lambda: build("levant", robot("planar_2dof"), {"cutoff_hz": 3}), "has no knob 'cutoff_hz'"),
-])
+@pytest.mark.parametrize(
+    "make,text",
+    [
+        (lambda: LevantDifferentiator(2, 0.0), "lipschitz must be a number > 0"),
+        (lambda: KinematicKalman(2, -1e-3, 1.0), "position_noise (rad) must be a number > 0"),
+        (lambda: KinematicKalman(2, 1e-3, 0.0), "process_noise must be a number > 0"),
+        (lambda: FiniteDifference(2, 600.0, order=2, rate_hz=1000.0), "above the Nyquist"),
+        (
+            lambda: AugmentedIIObserver(robot("planar_2dof"), PAPER_BOUNDS, bandwidth_hz=-5.0),
+            "bandwidth_hz must be > 0",
+        ),
+        (lambda: build("levant", robot("planar_2dof"), {"lipschitz": -1}), "lipschitz must be"),
+        (
+            lambda: build("levant", robot("planar_2dof"), {"cutoff_hz": 3}),
+            "has no knob 'cutoff_hz'",
+        ),
+    ],
+)
 def test_bad_parameters_are_one_clear_error(make, text):
     with pytest.raises(iiobs.IiobsError, match=text.replace("(", r"\(").replace(")", r"\)")):
         make()
@@ -162,8 +180,20 @@ def test_cli_refuses_a_cutoff_above_nyquist(tmp_path, capsys):
     paper = (iiobs.scenario.SCENARIO_DIR / "paper.toml").read_text()
     path = tmp_path / "s.toml"
     path.write_text(paper + "\n[knobs.finite_difference_bw2]\ncutoff_hz = 700.0\n")
-    assert main(["run", "--scenario", str(path), "--feedback", "finite_difference_bw2",
-                 "--out", str(tmp_path / "o")]) == 2
+    assert (
+        main(
+            [
+                "run",
+                "--scenario",
+                str(path),
+                "--feedback",
+                "finite_difference_bw2",
+                "--out",
+                str(tmp_path / "o"),
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err
     assert "Nyquist" in err and err.count("\n") == 1
 
@@ -183,13 +213,28 @@ def _dob_runs(name: str, table: dict, duration: float = 4.0) -> dict:
     setup = resolve(sc.with_realism())
     out = {}
     for dhz in (None, 10.0):
-        ests = [AugmentedIIObserver(r, **observer_parameters(setup, side), disturbance_hz=dhz)
-                for r, side in ((setup.master, "master"), (setup.slave, "slave"))]
-        tele = Teleoperator(setup.master, setup.slave, *ests, setup.gains, setup.delay_master,
-                            setup.delay_slave, setup.human, setup.wall,
-                            realism=setup.scenario.realism)
-        res = tele.simulate(duration, q0_master=setup.q0_master, q0_slave=setup.q0_slave,
-                            init_master={"r0": 2.0}, init_slave={"r0": 2.0})
+        ests = [
+            AugmentedIIObserver(r, **observer_parameters(setup, side), disturbance_hz=dhz)
+            for r, side in ((setup.master, "master"), (setup.slave, "slave"))
+        ]
+        tele = Teleoperator(
+            setup.master,
+            setup.slave,
+            *ests,
+            setup.gains,
+            setup.delay_master,
+            setup.delay_slave,
+            setup.human,
+            setup.wall,
+            realism=setup.scenario.realism,
+        )
+        res = tele.simulate(
+            duration,
+            q0_master=setup.q0_master,
+            q0_slave=setup.q0_slave,
+            init_master={"r0": 2.0},
+            init_slave={"r0": 2.0},
+        )
         assert res.diverged is None
         cr, eps = ests[0].cr, ests[0].eps
         assert res["r_master"].min() >= cr and res["sigma_hat_master"].min() >= -eps
@@ -202,8 +247,13 @@ def _dob_runs(name: str, table: dict, duration: float = 4.0) -> dict:
 def test_disturbance_estimate_survives_model_error_and_costs_nothing_when_exact(name):
     exact = _dob_runs(name, {})
     assert exact[10.0] <= 1.1 * exact[None]
-    wrong = _dob_runs(name, {"plant": {"inertia_error": 0.2},
-                             "friction": {"scale": "inertia", "viscous": 0.2, "coulomb": 0.2}})
+    wrong = _dob_runs(
+        name,
+        {
+            "plant": {"inertia_error": 0.2},
+            "friction": {"scale": "inertia", "viscous": 0.2, "coulomb": 0.2},
+        },
+    )
     assert wrong[10.0] < 0.1 * wrong[None]
 
 
@@ -213,18 +263,28 @@ def test_tuning_finds_an_interior_optimum_and_beats_the_default():
     t = np.arange(0, 4.0, DT)
     y, ydot, _ = _signal("sine", t)
     y = y + 2e-4 * rng.standard_normal(t.size)
-    traj = Trajectory(t, y[:, None], np.zeros((t.size, 1)), np.full(t.size, DT), ydot[:, None],
-                      "noisy sine")
+    traj = Trajectory(
+        t, y[:, None], np.zeros((t.size, 1)), np.full(t.size, DT), ydot[:, None], "noisy sine"
+    )
     one = iiobs.load_robot("chain_2")  # any robot: the knob-only estimators ignore it
-    traj2 = Trajectory(t, np.repeat(traj.y, 2, 1), np.zeros((t.size, 2)), traj.dt,
-                       np.repeat(traj.reference, 2, 1), "noisy sine")
+    traj2 = Trajectory(
+        t,
+        np.repeat(traj.y, 2, 1),
+        np.zeros((t.size, 2)),
+        traj.dt,
+        np.repeat(traj.reference, 2, 1),
+        "noisy sine",
+    )
     tuned = tune("finite_difference", one, traj2)
     assert 2.0 < tuned.knobs["cutoff_hz"] < 200.0
     mask = settled(traj2)
     default = errors(replay(FiniteDifference(2, 50.0), traj2), traj2.reference, mask)["rms"]
     assert tuned.rms < default
-    assert tuned.rms == pytest.approx(errors(replay(FiniteDifference(2, tuned.knobs["cutoff_hz"]),
-                                                    traj2), traj2.reference, mask)["rms"])
+    assert tuned.rms == pytest.approx(
+        errors(replay(FiniteDifference(2, tuned.knobs["cutoff_hz"]), traj2), traj2.reference, mask)[
+            "rms"
+        ]
+    )
 
 
 def test_trajectory_from_a_log_drops_stale_samples_and_segments():
@@ -239,8 +299,8 @@ def test_trajectory_from_a_log_drops_stale_samples_and_segments():
 
 
 def test_phases_split_the_run_at_contact_changes():
-    from iiobs.teleop.metrics import phase_masks
     from iiobs.scenario import paper_scenario
+    from iiobs.teleop.metrics import phase_masks
 
     res = simulate(resolve(paper_scenario()), "finite_difference", duration=7.0)
     masks = phase_masks(res)
@@ -252,21 +312,71 @@ def test_phases_split_the_run_at_contact_changes():
 
 def test_cli_tune_then_run_and_compare_refuse_the_training_seed(tmp_path, capsys):
     out = tmp_path / "tune"
-    assert main(["tune", "--realism", "typical", "--seed", "5", "--duration", "1.5",
-                 "--estimators", "finite_difference", "levant", "observer", "--out",
-                 str(out)]) == 0
+    assert (
+        main(
+            [
+                "tune",
+                "--realism",
+                "typical",
+                "--seed",
+                "5",
+                "--duration",
+                "1.5",
+                "--estimators",
+                "finite_difference",
+                "levant",
+                "observer",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     doc = json.loads((out / "tuned.json").read_text())
     assert set(doc["knobs"]) == {"finite_difference", "levant"}
     assert doc["source"]["seeds"] == [5, 6, 7] and doc["source"]["realism"] == "typical"
     assert "No knobs to tune: observer." in (out / "tuning.md").read_text()
     capsys.readouterr()
     for seed in ("5", "7"):  # every training seed is refused
-        assert main(["run", "--realism", "typical", "--seed", seed, "--tuned",
-                     str(out / "tuned.json"), "--duration", "0.5", "--out",
-                     str(tmp_path / "r")]) == 2
+        assert (
+            main(
+                [
+                    "run",
+                    "--realism",
+                    "typical",
+                    "--seed",
+                    seed,
+                    "--tuned",
+                    str(out / "tuned.json"),
+                    "--duration",
+                    "0.5",
+                    "--out",
+                    str(tmp_path / "r"),
+                ]
+            )
+            == 2
+        )
         assert "evaluate on another --seed" in capsys.readouterr().err
-    assert main(["run", "--realism", "typical", "--seed", "8", "--tuned", str(out / "tuned.json"),
-                 "--feedback", "levant", "--duration", "0.5", "--out", str(tmp_path / "r")]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "--realism",
+                "typical",
+                "--seed",
+                "8",
+                "--tuned",
+                str(out / "tuned.json"),
+                "--feedback",
+                "levant",
+                "--duration",
+                "0.5",
+                "--out",
+                str(tmp_path / "r"),
+            ]
+        )
+        == 0
+    )
 
 
 def test_cli_tune_on_a_log_and_bad_logs(tmp_path, capsys):
@@ -276,23 +386,48 @@ def test_cli_tune_on_a_log_and_bad_logs(tmp_path, capsys):
     log = tmp_path / "log.npz"
     np.savez(log, t=res.t, q=res["y_master"], tau=res["u_master"], dq=res["qd_master"])
     out = tmp_path / "out"
-    assert main(["tune", "--log", str(log), "--robot", "planar_2dof", "--train-until", "1.2",
-                 "--estimators", "finite_difference", "kinematic_kalman", "--out",
-                 str(out)]) == 0
+    assert (
+        main(
+            [
+                "tune",
+                "--log",
+                str(log),
+                "--robot",
+                "planar_2dof",
+                "--train-until",
+                "1.2",
+                "--estimators",
+                "finite_difference",
+                "kinematic_kalman",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     doc = json.loads((out / "tuned.json").read_text())
     rows = {r["estimator"]: r for r in doc["evaluation"] if r["reference"] == "logged"}
     assert rows["kinematic_kalman"]["rms"] < 0.5
     bad = tmp_path / "bad.npz"
-    for arrays, text in (({"t": res.t, "q": res["y_master"]}, "no array 'tau'"),
-                         ({"t": res.t[::-1], "q": res["y_master"], "tau": res["u_master"]},
-                          "time does not increase at row 1"),
-                         ({"t": res.t, "q": res["y_master"][:, :1],
-                           "tau": res["u_master"][:, :1]},
-                          "q has 1 columns, planar_2dof has nv = 2")):
+    for arrays, text in (
+        ({"t": res.t, "q": res["y_master"]}, "no array 'tau'"),
+        (
+            {"t": res.t[::-1], "q": res["y_master"], "tau": res["u_master"]},
+            "time does not increase at row 1",
+        ),
+        (
+            {"t": res.t, "q": res["y_master"][:, :1], "tau": res["u_master"][:, :1]},
+            "q has 1 columns, planar_2dof has nv = 2",
+        ),
+    ):
         np.savez(bad, **arrays)
         capsys.readouterr()
-        assert main(["tune", "--log", str(bad), "--robot", "planar_2dof", "--out",
-                     str(tmp_path / "o2")]) == 2
+        assert (
+            main(
+                ["tune", "--log", str(bad), "--robot", "planar_2dof", "--out", str(tmp_path / "o2")]
+            )
+            == 2
+        )
         err = capsys.readouterr().err
         assert text in err and err.count("\n") == 1
 
@@ -303,5 +438,6 @@ def test_local_polynomial_derivative_is_exact_on_quadratics():
     rng = np.random.default_rng(0)
     t = np.cumsum(rng.uniform(0.8e-3, 1.6e-3, 200))
     q = np.stack([1 + 2 * t - 3 * t**2, 0.5 * t**2], axis=1)
-    np.testing.assert_allclose(local_polynomial_derivative(t, q),
-                               np.stack([2 - 6 * t, t], axis=1), atol=1e-8)
+    np.testing.assert_allclose(
+        local_polynomial_derivative(t, q), np.stack([2 - 6 * t, t], axis=1), atol=1e-8
+    )

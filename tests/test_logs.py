@@ -6,14 +6,14 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import iiobs
-from iiobs.model.robot import BUNDLED_ROBOTS_DIR
-import pinocchio as pin
 from iiobs.cli import main
-from iiobs.model.identify import from_log_cholesky, pseudo_inertia, to_log_cholesky
 from iiobs.logs import load_log
+from iiobs.model.identify import from_log_cholesky, pseudo_inertia, to_log_cholesky
+from iiobs.model.sources import BUNDLED_ROBOTS_DIR
 from iiobs.scenario import paper_scenario, resolve, simulate
 
 PANDA_LOG = Path(__file__).resolve().parents[2] / "shared" / "data" / "panda_real" / "train.npz"
@@ -35,22 +35,31 @@ def test_csv_columns_by_glob_in_natural_order(tmp_path):
     np.testing.assert_allclose(log.dq[0], [0.1, 0.2, 1.0])
 
 
-@pytest.mark.parametrize("header,rows,options,text", [
-    ("t,q1,tau1", ["0,1,2", "0.001,1"], [], "row 3 has 2 fields, the header 3"),
-    ("t,q1,tau1", ["0,1,2", "0.001,nan,2", "0.002,1,2"], [],
-     "row 3 has a value that is not a finite number"),
-    ("t,q1,tau1", ["0,1,2", "0,1,2"], [], "time does not increase at row 3"),
-    ("t,q1", ["0,1", "0.001,1"], [], "no column matches --tau 'tau*'"),
-    ("t,q1,q2,tau1,tau2", ["0,1,2,3,4"] * 1, [], "q has 2 columns, planar_2dof"),
-])
-def test_bad_logs_are_one_line_naming_file_row_or_column(tmp_path, capsys, header, rows,
-                                                         options, text):
+@pytest.mark.parametrize(
+    "header,rows,options,text",
+    [
+        ("t,q1,tau1", ["0,1,2", "0.001,1"], [], "row 3 has 2 fields, the header 3"),
+        (
+            "t,q1,tau1",
+            ["0,1,2", "0.001,nan,2", "0.002,1,2"],
+            [],
+            "row 3 has a value that is not a finite number",
+        ),
+        ("t,q1,tau1", ["0,1,2", "0,1,2"], [], "time does not increase at row 3"),
+        ("t,q1", ["0,1", "0.001,1"], [], "no column matches --tau 'tau*'"),
+        ("t,q1,q2,tau1,tau2", ["0,1,2,3,4"] * 1, [], "q has 2 columns, planar_2dof"),
+    ],
+)
+def test_bad_logs_are_one_line_naming_file_row_or_column(
+    tmp_path, capsys, header, rows, options, text
+):
     path = _csv(tmp_path / "bad.csv", header, rows)
     robot = "chain_5" if "q2" in header else "planar_2dof"
     if "q2" in header:
         text = "q has 2 columns, chain_5 has nv = 5"
-    assert main(["estimate", str(path), "--robot", robot, "--out", str(tmp_path / "o"),
-                 *options]) == 2
+    assert (
+        main(["estimate", str(path), "--robot", robot, "--out", str(tmp_path / "o"), *options]) == 2
+    )
     err = capsys.readouterr().err
     assert text in err and str(path) in err and err.count("\n") == 1
     assert not (tmp_path / "o").exists()  # nothing written half
@@ -71,8 +80,12 @@ def _simulated_log(tmp_path: Path, feedback: str, duration: float, knobs=None) -
     sc.realism_table = {
         "sensor": {"torque_noise": NOISE, "torque_bias": 0.1},
         "plant": {"inertia_error": 0.2, "payload_fraction": 0.05},
-        "friction": {"scale": "inertia", "viscous": 0.2, "coulomb": 0.2,
-                     "smoothing_velocity": 0.02},
+        "friction": {
+            "scale": "inertia",
+            "viscous": 0.2,
+            "coulomb": 0.2,
+            "smoothing_velocity": 0.02,
+        },
     }
     sc = sc.with_realism()
     sc.knobs = knobs or {}
@@ -86,17 +99,38 @@ def test_estimate_on_a_run_reproduces_the_in_loop_errors(tmp_path):
     res, npz = _simulated_log(tmp_path, "finite_difference", 4.0, knobs)
     tuned = tmp_path / "knobs.json"
     tuned.write_text(json.dumps({"source": {"kind": "hand"}, "knobs": knobs}))
-    assert main(["estimate", str(npz), "--robot", "planar_2dof", "--tuned", str(tuned),
-                 "--estimators", "finite_difference", "observer_dob", "--out",
-                 str(tmp_path / "e")]) == 0
+    assert (
+        main(
+            [
+                "estimate",
+                str(npz),
+                "--robot",
+                "planar_2dof",
+                "--tuned",
+                str(tuned),
+                "--estimators",
+                "finite_difference",
+                "observer_dob",
+                "--out",
+                str(tmp_path / "e"),
+            ]
+        )
+        == 0
+    )
     rows = json.loads((tmp_path / "e" / "estimate.json").read_text())
-    replayed = next(r for r in rows if r["estimator"] == "finite_difference"
-                    and r["reference"] == "logged")
+    replayed = next(
+        r for r in rows if r["estimator"] == "finite_difference" and r["reference"] == "logged"
+    )
     after = res.t >= 0.5
     in_loop = float(np.sqrt(np.mean((res["xh_master"] - res["qd_master"])[after] ** 2)))
     assert replayed["rms"] == pytest.approx(in_loop, rel=0.05)
-    for name in ("estimate.md", "estimate.csv", "estimates.npz", "estimate_worst_joint.png",
-                 "estimate_error.png"):
+    for name in (
+        "estimate.md",
+        "estimate.csv",
+        "estimates.npz",
+        "estimate_worst_joint.png",
+        "estimate_error.png",
+    ):
         assert (tmp_path / "e" / name).stat().st_size > 0
 
 
@@ -106,8 +140,7 @@ def test_log_cholesky_round_trip_and_consistency():
         theta = rng.standard_normal(10)
         pi = from_log_cholesky(theta)
         assert pi[0] > 0 and np.all(np.linalg.eigvalsh(pseudo_inertia(pi)) > 0)
-        np.testing.assert_allclose(from_log_cholesky(to_log_cholesky(pi)), pi, rtol=1e-6,
-                                   atol=1e-9)
+        np.testing.assert_allclose(from_log_cholesky(to_log_cholesky(pi)), pi, rtol=1e-6, atol=1e-9)
         inertia = pin.Inertia.FromDynamicParameters(pi)
         d = np.linalg.eigvalsh(inertia.inertia)
         assert d.min() > 0 and d[0] + d[1] >= d[2] - 1e-12
@@ -121,26 +154,62 @@ def test_identify_recovers_a_simulated_arm_to_the_noise_floor(tmp_path, capsys):
     assert max(report["rms_after"]) <= 1.2 * NOISE and max(report["rms_before"]) > 10 * NOISE
     # only the <inertial> elements changed, and the file loads with its friction
     original = (BUNDLED_ROBOTS_DIR / "planar_2dof.urdf").read_text()
-    strip = lambda s: [ln for ln in s.splitlines() if not any(  # noqa: E731
-        k in ln for k in ("<inertial", "</inertial", "<origin", "<mass", "<inertia "))]
+
+    def strip(text):
+        inertial = ("<inertial", "</inertial", "<origin", "<mass", "<inertia ")
+        return [ln for ln in text.splitlines() if not any(k in ln for k in inertial)]
+
     assert strip(out.read_text()) == strip(original)
     identified = iiobs.load_robot(str(out))
     assert all(identified.model.inertias[j].mass > 0 for j in (1, 2))
     capsys.readouterr()
-    assert main(["estimate", str(npz), "--robot", str(out), "--friction",
-                 str(out.with_suffix(".friction.json")), "--estimators", "observer_dob",
-                 "--out", str(tmp_path / "e")]) == 0
+    assert (
+        main(
+            [
+                "estimate",
+                str(npz),
+                "--robot",
+                str(out),
+                "--friction",
+                str(out.with_suffix(".friction.json")),
+                "--estimators",
+                "observer_dob",
+                "--out",
+                str(tmp_path / "e"),
+            ]
+        )
+        == 0
+    )
 
 
 @pytest.mark.skipif(not PANDA_LOG.is_file(), reason="shared/data/panda_real is not beside the repo")
 def test_identify_on_the_real_panda_log(tmp_path):
     out = tmp_path / "panda.urdf"
-    assert main(["identify", str(PANDA_LOG), "--robot", "panda", "--lock", *FINGERS,
-                 "--out", str(out)]) == 0
+    assert (
+        main(
+            ["identify", str(PANDA_LOG), "--robot", "panda", "--lock", *FINGERS, "--out", str(out)]
+        )
+        == 0
+    )
     report = json.loads(out.with_suffix(".identify.json").read_text())
     assert max(report["rms_before"]) > 2.0 and max(report["rms_after"]) < 1.5
-    assert main(["run", str(out), "--lock", *FINGERS, "--duration", "0.3", "--feedback",
-                 "observer", "--out", str(tmp_path / "run")]) == 0  # loads as any URDF
+    assert (
+        main(
+            [
+                "run",
+                str(out),
+                "--lock",
+                *FINGERS,
+                "--duration",
+                "0.3",
+                "--feedback",
+                "observer",
+                "--out",
+                str(tmp_path / "run"),
+            ]
+        )
+        == 0
+    )  # loads as any URDF
     robot = iiobs.load_robot(str(out), locked_joints=FINGERS)
     for j in range(1, robot.model.njoints):
         inertia = robot.model.inertias[j]

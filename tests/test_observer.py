@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
@@ -62,8 +61,15 @@ def test_gain_formulas_match_eq3(planar):
 
 @pytest.mark.parametrize(
     "sh, theta, expected",
-    [(0.5, -2.0, -2.0), (0.5, 3.0, 3.0), (-0.05, 3.0, 3.0), (0.0, -2.0, -2.0),
-     (-0.05, -2.0, -1.0), (-0.1, -2.0, 0.0), (-0.02, -1.0, -0.8)],
+    [
+        (0.5, -2.0, -2.0),
+        (0.5, 3.0, 3.0),
+        (-0.05, 3.0, 3.0),
+        (0.0, -2.0, -2.0),
+        (-0.05, -2.0, -1.0),
+        (-0.1, -2.0, 0.0),
+        (-0.02, -1.0, -0.8),
+    ],
 )
 def test_projection_operator(sh, theta, expected):
     assert projection(sh, theta, 0.1) == pytest.approx(expected)
@@ -145,8 +151,12 @@ def test_invariants_hold_over_random_runs():
         r = robot(name)
         obs = iiobs.AugmentedIIObserver(r, bounds_for(name), eps=rng.uniform(0.01, 0.9))
         q, v = random_state(r, rng, speed=rng.uniform(0.1, 3.0))
-        obs.reset(q, xh0=v + rng.normal(scale=rng.uniform(0.01, 2.0), size=r.nv),
-                  r0=rng.uniform(1.0, 4.0), sh0=rng.uniform(-obs.eps, 2.0))
+        obs.reset(
+            q,
+            xh0=v + rng.normal(scale=rng.uniform(0.01, 2.0), size=r.nv),
+            r0=rng.uniform(1.0, 4.0),
+            sh0=rng.uniform(-obs.eps, 2.0),
+        )
         dt = rng.choice([1e-4, 1e-3, 4e-3, 1e-2])
         for _ in range(200):
             tau = rng.normal(scale=2.0, size=r.nv) + r.gravity(q)
@@ -180,12 +190,25 @@ def test_discrete_approaches_continuous_first_order(planar):
     torques = [u_of(i * hold, q0, np.zeros(2)) for i in range(pieces)]
     obs.reset(q0, xh0=xh0)
     s, sols = np.concatenate([q0, v0, obs.state]), []
-    for i, u in enumerate(torques):
-        sol = coupled_continuous(planar, obs, lambda t, q, v: u, s[:2], s[2:4], hold,
-                                 rtol=1e-9, atol=1e-12, s0_observer=s[4:])
+    for u in torques:
+        sol = coupled_continuous(
+            planar,
+            obs,
+            lambda t, q, v, u=u: u,
+            s[:2],
+            s[2:4],
+            hold,
+            rtol=1e-9,
+            atol=1e-12,
+            s0_observer=s[4:],
+        )
         sols.append(sol)
         s = sol.y[:, -1]
-    reference = lambda t: sols[min(int(t / hold - 1e-9), pieces - 1)].sol(t - hold * min(int(t / hold - 1e-9), pieces - 1))  # noqa: E731,E501
+
+    def reference(t):
+        piece = min(int(t / hold - 1e-9), pieces - 1)
+        return sols[piece].sol(t - hold * piece)
+
     torque = lambda t, q, v: torques[min(int(t / hold + 1e-9), pieces - 1)]  # noqa: E731
     errors = []
     dts = [4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4]
@@ -193,7 +216,7 @@ def test_discrete_approaches_continuous_first_order(planar):
         obs.reset(q0, xh0=xh0)
         log = run_discrete(obs, planar, lambda t: reference(t)[:4], torque, dt, hold * pieces)
         err = 0.0
-        for t, _, xh, rr, sh, *_ in log:
+        for t, _, xh, rr, _sh, *_ in log:
             o = reference(t)
             xh_c = o[4:6] + obs.gains(o[6], o[7], 0.0)[0] * o[:2]
             err = max(err, np.abs(xh - xh_c).max(), abs(rr - o[6]))
@@ -226,8 +249,11 @@ def test_stable_at_slow_rates_on_the_paper_arm(planar, dt):
 
 
 def test_estimators_share_one_interface(planar):
-    ests = [iiobs.AugmentedIIObserver(planar, PAPER_BOUNDS), iiobs.FiniteDifference(2, 100.0),
-            iiobs.TrueVelocity(2)]
+    ests = [
+        iiobs.AugmentedIIObserver(planar, PAPER_BOUNDS),
+        iiobs.FiniteDifference(2, 100.0),
+        iiobs.TrueVelocity(2),
+    ]
     for est in ests:
         assert isinstance(est, iiobs.VelocityEstimator)
         est.reset(np.zeros(2))
@@ -248,10 +274,16 @@ def test_estimators_share_one_interface(planar):
 # ---- bad input ----------------------------------------------------------------------------
 @pytest.mark.parametrize(
     "kwargs, match",
-    [(dict(eps=1.0), "eps must be in \\(0, 1\\)"), (dict(eps=0.0), "eps"),
-     (dict(kr=0.0), "kr must be > 0"), (dict(kr=-1.0), "kr"), (dict(cr=0.0), "cr must be > 0"),
-     (dict(alpha=1.0), "alpha must be > 1"), (dict(k=float("nan")), "parameter k"),
-     (dict(kx_max=-5.0), "kx_max")],
+    [
+        (dict(eps=1.0), "eps must be in \\(0, 1\\)"),
+        (dict(eps=0.0), "eps"),
+        (dict(kr=0.0), "kr must be > 0"),
+        (dict(kr=-1.0), "kr"),
+        (dict(cr=0.0), "cr must be > 0"),
+        (dict(alpha=1.0), "alpha must be > 1"),
+        (dict(k=float("nan")), "parameter k"),
+        (dict(kx_max=-5.0), "kx_max"),
+    ],
 )
 def test_invalid_parameters(planar, kwargs, match):
     with pytest.raises(iiobs.IiobsError, match=match):

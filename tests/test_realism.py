@@ -11,15 +11,20 @@ import pytest
 import iiobs
 from conftest import random_state, robot
 from iiobs.cli import main
-from iiobs.teleop import PDGains
-from iiobs.teleop import ConstantDelay
 from iiobs.model.friction import FrictionModel
-from iiobs.teleop import PacketChannel
-from iiobs.realism import (ChannelSpec, FrictionSpec, JointSensor, PlantSpec, Realism,
-                           SensorSpec, arm_mass,
-                           perturbed_plant, realism_from_table)
+from iiobs.realism import (
+    ChannelSpec,
+    FrictionSpec,
+    JointSensor,
+    PlantSpec,
+    Realism,
+    SensorSpec,
+    arm_mass,
+    perturbed_plant,
+    realism_from_table,
+)
 from iiobs.scenario import arm_scenario, paper_scenario, resolve, simulate
-from iiobs.teleop import Teleoperator
+from iiobs.teleop import ConstantDelay, PacketChannel, PDGains, Teleoperator
 
 N = 100_000
 
@@ -69,8 +74,7 @@ def test_torque_measurement_has_scale_bias_and_noise_per_joint():
 
 
 def test_stale_samples_repeat_exactly_and_dropped_ones_are_skipped():
-    sensor = _sensor(SensorSpec(position_noise=1e-4, stale_probability=0.1,
-                                drop_probability=0.05))
+    sensor = _sensor(SensorSpec(position_noise=1e-4, stale_probability=0.1, drop_probability=0.05))
     q = np.array([0.1, 0.2, 0.3])
     previous = sensor.start(q, np.zeros(3)).copy()
     stale = dropped = run = 0
@@ -117,15 +121,20 @@ def test_nominal_and_measured_timestamps():
 # ---- channels -----------------------------------------------------------------------------
 @pytest.mark.parametrize("loss,burst", [(0.05, 1.0), (0.1, 3.0)])
 def test_loss_fraction_and_burst_length(loss, burst):
-    ch = PacketChannel(ConstantDelay(0.01), np.zeros(1), ChannelSpec(loss=loss, burst=burst),
-                       np.random.default_rng(7))
+    ch = PacketChannel(
+        ConstantDelay(0.01),
+        np.zeros(1),
+        ChannelSpec(loss=loss, burst=burst),
+        np.random.default_rng(7),
+    )
     for i in range(N):
         ch.send(1e-3 * i, [float(i)])
     stats = ch.stats()
     assert stats["sent"] == N
     assert stats["loss_fraction"] == pytest.approx(loss, rel=0.05)
-    assert stats["mean_burst"] == pytest.approx(burst / (1 - loss) if burst == 1 else burst,
-                                                rel=0.05)
+    assert stats["mean_burst"] == pytest.approx(
+        burst / (1 - loss) if burst == 1 else burst, rel=0.05
+    )
 
 
 def test_gilbert_elliott_refuses_impossible_bursts():
@@ -136,8 +145,9 @@ def test_gilbert_elliott_refuses_impossible_bursts():
 
 
 def test_reordered_packets_are_discarded_and_the_newest_is_held():
-    ch = PacketChannel(ConstantDelay(0.02), np.array([-1.0]), ChannelSpec(jitter=5e-3),
-                       np.random.default_rng(3))
+    ch = PacketChannel(
+        ConstantDelay(0.02), np.array([-1.0]), ChannelSpec(jitter=5e-3), np.random.default_rng(3)
+    )
     newest = -1.0
     for i in range(5000):
         t = 1e-3 * i
@@ -153,9 +163,14 @@ def test_reordered_packets_are_discarded_and_the_newest_is_held():
 # ---- plant against model ------------------------------------------------------------------
 def test_friction_only_dissipates():
     rng = np.random.default_rng(2)
-    fr = FrictionModel.create(4, viscous=rng.uniform(0, 1, 4), coulomb=rng.uniform(0, 2, 4),
-                              stiction=rng.uniform(0, 1, 4), stribeck_velocity=0.05,
-                              smoothing_velocity=0.01)
+    fr = FrictionModel.create(
+        4,
+        viscous=rng.uniform(0, 1, 4),
+        coulomb=rng.uniform(0, 2, 4),
+        stiction=rng.uniform(0, 1, 4),
+        stribeck_velocity=0.05,
+        smoothing_velocity=0.01,
+    )
     v = rng.standard_normal((10_000, 4)) * rng.uniform(1e-4, 3, (10_000, 1))
     power = np.array([fr.torque(x) * x for x in v])
     assert np.all(power <= 0)
@@ -166,10 +181,15 @@ def test_friction_only_dissipates():
 def test_friction_in_the_plant_only_removes_energy():
     # no human, no wall, no gains: the plant coasts from a velocity and friction stops it
     m, s = iiobs.load_robot("planar_2dof"), iiobs.load_robot("planar_2dof")
-    realism = Realism(friction=FrictionSpec(viscous=[20.0, 2.0], coulomb=[5.0, 1.0],
-                                            stiction=0.5))
-    tele = Teleoperator(m, s, iiobs.TrueVelocity(2), iiobs.TrueVelocity(2),
-                        PDGains(p=0.0, k_master=0.0, k_slave=0.0), realism=realism)
+    realism = Realism(friction=FrictionSpec(viscous=[20.0, 2.0], coulomb=[5.0, 1.0], stiction=0.5))
+    tele = Teleoperator(
+        m,
+        s,
+        iiobs.TrueVelocity(2),
+        iiobs.TrueVelocity(2),
+        PDGains(p=0.0, k_master=0.0, k_slave=0.0),
+        realism=realism,
+    )
     res = tele.simulate(4.0, v0_master=np.array([0.8, -1.0]), v0_slave=np.array([-0.5, 0.3]))
     v1 = res["V1"]
     assert np.all(np.diff(v1) <= 1e-12) and v1[-1] < 1e-3 * v1[0]
@@ -201,8 +221,9 @@ def test_inertial_error_bounds_M_and_keeps_links_consistent(name, rng):
 
 def test_payload_adds_its_mass_at_the_frame():
     r = robot("ur5")
-    plant = perturbed_plant(r, PlantSpec(payload_fraction=0.05, payload_com=(0, 0, 0.1)),
-                            np.random.default_rng(0))
+    plant = perturbed_plant(
+        r, PlantSpec(payload_fraction=0.05, payload_com=(0, 0, 0.1)), np.random.default_rng(0)
+    )
     assert arm_mass(plant) == pytest.approx(1.05 * arm_mass(r))
     q = r.q_reference
     # at rest, the extra gravity torque is that of 5 % of the arm's mass at the frame
@@ -228,8 +249,10 @@ def test_ideal_is_the_run_without_realism_and_seeds_are_deterministic():
     assert typical == _metrics(paper_scenario().with_realism("typical", seed=1))
     other = _metrics(paper_scenario().with_realism("typical", seed=2))
     assert other["est_error_rms"] != typical["est_error_rms"]
-    assert other["realism"]["master"]["torque_residual_rms"] != \
-        typical["realism"]["master"]["torque_residual_rms"]
+    assert (
+        other["realism"]["master"]["torque_residual_rms"]
+        != typical["realism"]["master"]["torque_residual_rms"]
+    )
 
 
 def test_the_log_holds_what_each_estimator_saw(tmp_path):
@@ -261,8 +284,10 @@ def test_typical_realism_keeps_both_feedbacks_stable(name, duration):
 def test_exact_friction_knowledge_helps_the_observer():
     def run(model_friction):
         sc = paper_scenario()
-        sc.realism_table = {"friction": {"viscous": 2.0, "coulomb": [3.0, 1.0]},
-                            "model_friction": model_friction}
+        sc.realism_table = {
+            "friction": {"viscous": 2.0, "coulomb": [3.0, 1.0]},
+            "model_friction": model_friction,
+        }
         res = simulate(resolve(sc.with_realism()), "observer", duration=3.0)
         err = (res["xh_master"] - res["qd_master"])[res.t > 0.5]
         return float(np.sqrt(np.mean(err**2)))
@@ -274,7 +299,9 @@ def test_exact_friction_knowledge_helps_the_observer():
 def test_realism_table_validation():
     with pytest.raises(iiobs.IiobsError, match="unknown realism preset 'rough'"):
         realism_from_table({"preset": "rough"}, "x.toml")
-    with pytest.raises(iiobs.IiobsError, match=r"x.toml: unknown key 'noise' in \[realism.sensor\]"):
+    with pytest.raises(
+        iiobs.IiobsError, match=r"x.toml: unknown key 'noise' in \[realism.sensor\]"
+    ):
         realism_from_table({"sensor": {"noise": 1}}, "x.toml")
     with pytest.raises(iiobs.IiobsError, match="position_noise = -0.1 must be a number >= 0"):
         realism_from_table({"sensor": {"position_noise": -0.1}}, "x.toml")
@@ -283,14 +310,26 @@ def test_realism_table_validation():
     assert realism_from_table({}, "x.toml").is_ideal
 
 
-@pytest.mark.parametrize("table,text", [
-    ('[realism.sensor]\nposition_noise = -1.0\n', "position_noise = -1.0 must be a number >= 0"),
-    ('[realism.channel]\nloss = 1.0\n', "loss = 1.0 must be a probability in [0, 1)"),
-    ('[realism]\npreset = "awful"\n', "unknown realism preset 'awful'"),
-    ('[realism.plant]\nmass = 1.0\n', "unknown key 'mass' in [realism.plant]"),
-    ('[realism.friction]\ncoulomb = [1.0, 2.0, 3.0]\n', "coulomb has 3 entries, the robot has 2"),
-    ('[realism]\nmodel_friction = { viscous = [1.0] }\n', "viscous has 1 entries, the robot has 2"),
-])
+@pytest.mark.parametrize(
+    "table,text",
+    [
+        (
+            "[realism.sensor]\nposition_noise = -1.0\n",
+            "position_noise = -1.0 must be a number >= 0",
+        ),
+        ("[realism.channel]\nloss = 1.0\n", "loss = 1.0 must be a probability in [0, 1)"),
+        ('[realism]\npreset = "awful"\n', "unknown realism preset 'awful'"),
+        ("[realism.plant]\nmass = 1.0\n", "unknown key 'mass' in [realism.plant]"),
+        (
+            "[realism.friction]\ncoulomb = [1.0, 2.0, 3.0]\n",
+            "coulomb has 3 entries, the robot has 2",
+        ),
+        (
+            "[realism]\nmodel_friction = { viscous = [1.0] }\n",
+            "viscous has 1 entries, the robot has 2",
+        ),
+    ],
+)
 def test_cli_refuses_bad_realism_in_one_line_before_running(table, text, tmp_path, capsys):
     paper = (iiobs.scenario.SCENARIO_DIR / "paper.toml").read_text()
     path = tmp_path / "bad.toml"
@@ -302,8 +341,24 @@ def test_cli_refuses_bad_realism_in_one_line_before_running(table, text, tmp_pat
 
 
 def test_cli_run_with_a_preset_reports_realism(tmp_path, capsys):
-    assert main(["run", "--realism", "harsh", "--seed", "4", "--duration", "0.5",
-                 "--feedback", "observer", "--out", str(tmp_path)]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "--realism",
+                "harsh",
+                "--seed",
+                "4",
+                "--duration",
+                "0.5",
+                "--feedback",
+                "observer",
+                "--out",
+                str(tmp_path),
+            ]
+        )
+        == 0
+    )
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     r = metrics["observer"]["realism"]
     assert r["preset"] == "harsh" and r["seed"] == 4

@@ -13,9 +13,10 @@ from iiobs.cli import main
 from iiobs.outputs.replay import _frame_indices, screenshot
 
 CORPUS = Path(__file__).parent / "urdf"
-needs_chromium = pytest.mark.skipif(shutil.which("chromium") is None,
-                                    reason="no chromium on PATH (apt-get install chromium; "
-                                           ".ci/run installs it)")
+needs_chromium = pytest.mark.skipif(
+    shutil.which("chromium") is None,
+    reason="no chromium on PATH (apt-get install chromium; .ci/run installs it)",
+)
 
 
 def robot_pixels(png: Path) -> tuple[float, float, float]:
@@ -35,8 +36,10 @@ def robot_pixels(png: Path) -> tuple[float, float, float]:
 @pytest.fixture(scope="module")
 def paper_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("paper")
-    assert main(["run", "--duration", "2", "--feedback", "observer", "--replay",
-                 "--out", str(out)]) == 0
+    assert (
+        main(["run", "--duration", "2", "--feedback", "observer", "--replay", "--out", str(out)])
+        == 0
+    )
     return out
 
 
@@ -64,8 +67,9 @@ def test_a_small_budget_lowers_the_frame_rate(paper_run, tmp_path, capsys):
     def replay(*extra) -> tuple[float, float]:
         assert main(["replay", str(paper_run), "--out", str(tmp_path / "r.html"), *extra]) == 0
         line = capsys.readouterr().out
-        return float(line.split(" (")[1].split(" MB")[0]), float(line.split(" frames at ")[1]
-                                                                    .split()[0])
+        return float(line.split(" (")[1].split(" MB")[0]), float(
+            line.split(" frames at ")[1].split()[0]
+        )
 
     full, fps = replay()
     least, _ = replay("--fps", "1")
@@ -80,8 +84,22 @@ def test_a_small_budget_lowers_the_frame_rate(paper_run, tmp_path, capsys):
 def test_missing_meshes_fail_the_replay_but_never_the_run(tmp_path, capsys):
     out = tmp_path / "run"
     urdf = str(CORPUS / "missing_meshes.urdf")
-    assert main(["run", urdf, "--duration", "0.5", "--feedback", "observer", "--replay",
-                 "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "run",
+                urdf,
+                "--duration",
+                "0.5",
+                "--feedback",
+                "observer",
+                "--replay",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     captured = capsys.readouterr()
     assert (out / "observer.npz").is_file() and (out / "metrics.json").is_file()
     assert "iiobs: warning: no replay:" in captured.err and not (out / "replay.html").exists()
@@ -92,14 +110,20 @@ def test_missing_meshes_fail_the_replay_but_never_the_run(tmp_path, capsys):
     assert (out / "replay.html").is_file()
 
 
-@pytest.mark.parametrize("setup, args, text", [
-    (lambda d: None, lambda d: [str(d / "nowhere")], "no such run folder"),
-    (lambda d: (d / "empty").mkdir(), lambda d: [str(d / "empty")], "no scenario.json"),
-    (lambda d: (d / "file").write_text("x"), lambda d: ["RUN", "--out", str(d / "file" / "r.html")],
-     "is a file, not a folder"),
-    (lambda d: None, lambda d: ["RUN", "--feedback", "levant"], "no levant.npz"),
-    (lambda d: None, lambda d: ["RUN", "--from", "9"], "outside the run"),
-])
+@pytest.mark.parametrize(
+    "setup, args, text",
+    [
+        (lambda d: None, lambda d: [str(d / "nowhere")], "no such run folder"),
+        (lambda d: (d / "empty").mkdir(), lambda d: [str(d / "empty")], "no scenario.json"),
+        (
+            lambda d: (d / "file").write_text("x"),
+            lambda d: ["RUN", "--out", str(d / "file" / "r.html")],
+            "is a file, not a folder",
+        ),
+        (lambda d: None, lambda d: ["RUN", "--feedback", "levant"], "no levant.npz"),
+        (lambda d: None, lambda d: ["RUN", "--from", "9"], "outside the run"),
+    ],
+)
 def test_bad_replays_are_one_line(setup, args, text, paper_run, tmp_path, capsys):
     setup(tmp_path)
     argv = [str(paper_run) if a == "RUN" else a for a in args(tmp_path)]

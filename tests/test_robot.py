@@ -71,7 +71,8 @@ def test_mdot_minus_2c_is_skew(name, rng):
         np.testing.assert_allclose(N + N.T, 0.0, atol=1e-6 * scale)
         # and C is the Coriolis/centrifugal term: C v = rnea(q, v, 0) - g
         np.testing.assert_allclose(
-            r.coriolis_matrix(q, v) @ v, r.inverse_dynamics(q, v, np.zeros(r.nv)) - r.gravity(q),
+            r.coriolis_matrix(q, v) @ v,
+            r.inverse_dynamics(q, v, np.zeros(r.nv)) - r.gravity(q),
             atol=1e-9 * scale,
         )
 
@@ -156,11 +157,16 @@ def test_missing_meshes_do_not_matter(tmp_path):
     [
         ("<robot name='x'><link name='a'>", "malformed XML"),
         ("<sdf/>", "not a URDF"),
-        (f"<robot name='x'><link name='a'/>{LINK.format('b')}<joint name='fix' type='fixed'>"
-         "<parent link='a'/><child link='b'/></joint></robot>", "no movable joints"),
-        (f"<robot name='x'><link name='a'/>{LINK.format('b')}<joint name='base_float' "
-         "type='floating'><parent link='a'/><child link='b'/></joint></robot>",
-         "joint 'base_float' is a floating base.*--chain"),
+        (
+            f"<robot name='x'><link name='a'/>{LINK.format('b')}<joint name='fix' type='fixed'>"
+            "<parent link='a'/><child link='b'/></joint></robot>",
+            "no movable joints",
+        ),
+        (
+            f"<robot name='x'><link name='a'/>{LINK.format('b')}<joint name='base_float' "
+            "type='floating'><parent link='a'/><child link='b'/></joint></robot>",
+            "joint 'base_float' is a floating base.*--chain",
+        ),
     ],
 )
 def test_bad_urdf_files(tmp_path, text, match):
@@ -186,7 +192,9 @@ def test_floating_base_robot_is_refused():
 
 
 def test_unknown_joint_to_lock():
-    with pytest.raises(iiobs.IiobsError, match="cannot lock joint 'panda_finger_joint3'.*did you mean"):
+    with pytest.raises(
+        iiobs.IiobsError, match="cannot lock joint 'panda_finger_joint3'.*did you mean"
+    ):
         iiobs.load_robot("panda", locked_joints=["panda_finger_joint3"])
 
 

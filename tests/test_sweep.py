@@ -51,15 +51,22 @@ def test_pool_and_dask_give_identical_results(tmp_path):
     run_sweep(sweep, tmp_path / "pool", workers=2, progress=False)
     run_sweep(sweep, tmp_path / "dask", workers=2, dask="local", progress=False)
     assert all(d["status"] == "ok" for d in inline)
-    assert metrics_of(tmp_path / "inline") == metrics_of(tmp_path / "pool") \
+    assert (
+        metrics_of(tmp_path / "inline")
+        == metrics_of(tmp_path / "pool")
         == metrics_of(tmp_path / "dask")
+    )
     assert len(metrics_of(tmp_path / "pool")) == 8
     # the realism draws differ by seed and the ideal runs do not
     by_key = {d["key"]: d["metrics"]["est_error_rms"] for d in inline}
-    assert (by_key["estimator-observer_realism-typical_seed-0"]
-            != by_key["estimator-observer_realism-typical_seed-1"])
-    assert (by_key["estimator-observer_realism-ideal_seed-0"]
-            == by_key["estimator-observer_realism-ideal_seed-1"])
+    assert (
+        by_key["estimator-observer_realism-typical_seed-0"]
+        != by_key["estimator-observer_realism-typical_seed-1"]
+    )
+    assert (
+        by_key["estimator-observer_realism-ideal_seed-0"]
+        == by_key["estimator-observer_realism-ideal_seed-1"]
+    )
     doc = json.loads(next((tmp_path / "pool" / "runs").glob("*.json")).read_text())
     assert {"control", "robots", "realism", "delay"} <= set(doc["scenario"])
     # every point, ideal or realistic, through the compiled driver
@@ -71,15 +78,34 @@ def test_summary_intervals_over_seeds(tmp_path):
     sweep = load_sweep(write(tmp_path, text))
     results = run_sweep(sweep, tmp_path / "out", workers=1, progress=False)
     rows = aggregate(sweep, results)
-    row = next(r for r in rows if r["estimator"] == "observer" and r["realism"] == "typical"
-               and r["metric"] == "est_error_rms")
-    values = [d["metrics"]["est_error_rms"] for d in results
-              if d["values"]["estimator"] == "observer" and d["values"]["realism"] == "typical"]
+    row = next(
+        r
+        for r in rows
+        if r["estimator"] == "observer"
+        and r["realism"] == "typical"
+        and r["metric"] == "est_error_rms"
+    )
+    values = [
+        d["metrics"]["est_error_rms"]
+        for d in results
+        if d["values"]["estimator"] == "observer" and d["values"]["realism"] == "typical"
+    ]
     half = stats.t.ppf(0.975, 2) * np.std(values, ddof=1) / np.sqrt(3)
     assert row["n"] == 3 and row["mean"] == pytest.approx(np.mean(values))
     assert row["ci95_high"] - row["mean"] == pytest.approx(half)
-    assert main(["sweep", str(tmp_path / "sweep.toml"), "--out", str(tmp_path / "out"),
-                 "--workers", "1"]) == 0  # everything done: only the summary is written
+    assert (
+        main(
+            [
+                "sweep",
+                str(tmp_path / "sweep.toml"),
+                "--out",
+                str(tmp_path / "out"),
+                "--workers",
+                "1",
+            ]
+        )
+        == 0
+    )  # everything done: only the summary is written
     assert (tmp_path / "out" / "summary.csv").is_file()
     assert (tmp_path / "out" / "summary_est_error_rms.png").is_file()
 
@@ -87,9 +113,22 @@ def test_summary_intervals_over_seeds(tmp_path):
 def test_a_killed_sweep_resumes_with_the_missing_points_only(tmp_path):
     path = write(tmp_path, GRID.format(duration=10.0))  # long enough to be caught midway
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "iiobs.cli", "sweep", str(path), "--out",
-                             str(out), "--workers", "1"], stderr=subprocess.PIPE,
-                            stdout=subprocess.DEVNULL, env={**os.environ})
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "iiobs.cli",
+            "sweep",
+            str(path),
+            "--out",
+            str(out),
+            "--workers",
+            "1",
+        ],
+        stderr=subprocess.PIPE,
+        stdout=subprocess.DEVNULL,
+        env={**os.environ},
+    )
     deadline = time.time() + 240
     while time.time() < deadline and len(list((out / "runs").glob("*.json"))) < 3:
         time.sleep(0.2)
@@ -117,7 +156,7 @@ duration = 0.3
 [base]
 control.log_every = 10
 [axes]
-robot = ["planar_2dof", "{CORPUS / 'point_mass_wrist.urdf'}"]
+robot = ["planar_2dof", "{CORPUS / "point_mass_wrist.urdf"}"]
 seed = [0, 1]
 """
     path = write(tmp_path, text)
@@ -130,14 +169,17 @@ seed = [0, 1]
     assert "4 points (0 diverged, 2 failed)" in summary and "## Failed points" in summary
 
 
-@pytest.mark.parametrize("axes, text", [
-    ('"control.nope" = [1.0]', "axis control.nope = 1.0: "),
-    ("seed = []", "axis 'seed' must be a non-empty list"),
-    ("rate = [1000.0, -5.0]", "axis rate = -5.0: "),
-    ('estimator = ["observer", "telepathy"]', "axis estimator = 'telepathy': not one of"),
-    ('robot = ["planar_2dof", "no_such_arm"]', "axis robot = 'no_such_arm': unknown robot"),
-    ('realism = ["awful"]', "axis realism = 'awful': "),
-])
+@pytest.mark.parametrize(
+    "axes, text",
+    [
+        ('"control.nope" = [1.0]', "axis control.nope = 1.0: "),
+        ("seed = []", "axis 'seed' must be a non-empty list"),
+        ("rate = [1000.0, -5.0]", "axis rate = -5.0: "),
+        ('estimator = ["observer", "telepathy"]', "axis estimator = 'telepathy': not one of"),
+        ('robot = ["planar_2dof", "no_such_arm"]', "axis robot = 'no_such_arm': unknown robot"),
+        ('realism = ["awful"]', "axis realism = 'awful': "),
+    ],
+)
 def test_bad_sweep_files_are_refused_before_anything_runs(axes, text, tmp_path, capsys):
     path = write(tmp_path, f"duration = 0.3\n[axes]\n{axes}\n")
     assert main(["sweep", str(path), "--out", str(tmp_path / "out")]) == 2
@@ -147,15 +189,17 @@ def test_bad_sweep_files_are_refused_before_anything_runs(axes, text, tmp_path, 
 
 
 def test_bad_top_level_keys_and_metrics(tmp_path, capsys):
-    for text, message in [("colour = 1\n[axes]\nseed = [0]\n", "unknown key(s) colour"),
-                          ('metrics = ["speed"]\n[axes]\nseed = [0]\n', "unknown metric(s) speed"),
-                          ("duration = 1\n", "[axes] must name at least one axis")]:
+    for text, message in [
+        ("colour = 1\n[axes]\nseed = [0]\n", "unknown key(s) colour"),
+        ('metrics = ["speed"]\n[axes]\nseed = [0]\n', "unknown metric(s) speed"),
+        ("duration = 1\n", "[axes] must name at least one axis"),
+    ]:
         assert main(["sweep", str(write(tmp_path, text)), "--out", str(tmp_path / "o")]) == 2
         assert message in capsys.readouterr().err
 
 
 def test_points_that_would_share_a_result_file_are_refused(tmp_path, capsys):
-    from iiobs.model.robot import BUNDLED_ROBOTS_DIR
+    from iiobs.model.sources import BUNDLED_ROBOTS_DIR
 
     copy = tmp_path / "planar_2dof.urdf"
     copy.write_text((BUNDLED_ROBOTS_DIR / "planar_2dof.urdf").read_text())

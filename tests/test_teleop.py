@@ -10,11 +10,17 @@ import pytest
 import iiobs
 from conftest import PAPER_BOUNDS
 from iiobs.cli import main
-from iiobs.teleop import PDGains, check_gains, design_damping
-from iiobs.teleop import ConstantDelay, SinusoidalDelay
-from iiobs.teleop import HumanForce, Wall
 from iiobs.scenario import paper_scenario, resolve, simulate
-from iiobs.teleop import Teleoperator
+from iiobs.teleop import (
+    ConstantDelay,
+    HumanForce,
+    PDGains,
+    SinusoidalDelay,
+    Teleoperator,
+    Wall,
+    check_gains,
+    design_damping,
+)
 
 
 def test_eq14_on_the_paper_numbers_is_an_equality():
@@ -42,8 +48,10 @@ def test_wall_only_pushes():
 
 def planar_pair(estimator="state", human=None, wall=None, gains=PDGains(), delays=(0.2, 0.1)):
     m, s = iiobs.load_robot("planar_2dof"), iiobs.load_robot("planar_2dof")
-    make = {"state": lambda r: iiobs.TrueVelocity(2),
-            "observer": lambda r: iiobs.AugmentedIIObserver(r, PAPER_BOUNDS)}[estimator]
+    make = {
+        "state": lambda r: iiobs.TrueVelocity(2),
+        "observer": lambda r: iiobs.AugmentedIIObserver(r, PAPER_BOUNDS),
+    }[estimator]
     dm = SinusoidalDelay(delays[0] / 2, delays[0] / 2, 0.5) if delays[0] else ConstantDelay(0.0)
     ds = SinusoidalDelay(delays[1] / 2, delays[1] / 2, 0.5) if delays[1] else ConstantDelay(0.0)
     return Teleoperator(m, s, make(m), make(s), gains, dm, ds, human, wall)
@@ -58,8 +66,13 @@ def test_energy_without_human_and_wall():
     assert v1[-1] < 1e-2 * v1[0]
     # with the paper's delays and the observer, V1 still dies out (Section IV's conclusion)
     tele = planar_pair("observer")
-    res = tele.simulate(12.0, q0_master=np.array([0.5, -0.3]), q0_slave=np.zeros(2),
-                        init_master={"xh0": np.array([0.05, 0.02])}, log_every=10)
+    res = tele.simulate(
+        12.0,
+        q0_master=np.array([0.5, -0.3]),
+        q0_slave=np.zeros(2),
+        init_master={"xh0": np.array([0.05, 0.02])},
+        log_every=10,
+    )
     assert res.diverged is None
     assert res["V1"][-1] < 1e-3 * res["V1"][0]
     assert np.linalg.norm(res["q_master"][-1] - res["q_slave"][-1]) < 1e-2
@@ -121,8 +134,12 @@ def test_violating_eq14_warns_records_and_divergence_keeps_the_run():
 
 def test_mismatched_robots_are_refused():
     with pytest.raises(iiobs.IiobsError, match="needs the same number of joints"):
-        Teleoperator(iiobs.load_robot("planar_2dof"), iiobs.load_robot("ur5"),
-                     iiobs.TrueVelocity(2), iiobs.TrueVelocity(6))
+        Teleoperator(
+            iiobs.load_robot("planar_2dof"),
+            iiobs.load_robot("ur5"),
+            iiobs.TrueVelocity(2),
+            iiobs.TrueVelocity(6),
+        )
 
 
 def test_cli_run_writes_metrics_and_figures(tmp_path, capsys):
@@ -130,13 +147,27 @@ def test_cli_run_writes_metrics_and_figures(tmp_path, capsys):
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     for fb in ("state", "observer"):
         m = metrics[fb]
-        assert m["stable"] and {"sync_error_max", "sync_error_rms", "contact_time", "r_min",
-                                "q_master", "q_slave", "q_master_at_contact"} <= set(m) | {"r_min"}
-    assert {"est_error_max_after_0p5s", "est_error_rms", "r_min", "r_max",
-            "sigma_hat_min"} <= set(metrics["observer"])
+        assert m["stable"] and {
+            "sync_error_max",
+            "sync_error_rms",
+            "contact_time",
+            "r_min",
+            "q_master",
+            "q_slave",
+            "q_master_at_contact",
+        } <= set(m) | {"r_min"}
+    assert {"est_error_max_after_0p5s", "est_error_rms", "r_min", "r_max", "sigma_hat_min"} <= set(
+        metrics["observer"]
+    )
     assert "state_vs_observer_q1_rms" in metrics
-    for name in ("fig1_positions.png", "fig2_master_velocity.png", "fig3_slave_velocity.png",
-                 "fig4_delays_forces.png", "state.npz", "observer.csv"):
+    for name in (
+        "fig1_positions.png",
+        "fig2_master_velocity.png",
+        "fig3_slave_velocity.png",
+        "fig4_delays_forces.png",
+        "state.npz",
+        "observer.csv",
+    ):
         assert (tmp_path / name).stat().st_size > 0
 
 
@@ -181,8 +212,14 @@ def test_compare_two_arms_writes_the_table(tmp_path):
 
     kinds = ("state", "observer", "finite_difference", "levant")
     # the registry's default knobs: tuning in the loop is tested with `iiobs tune`
-    rows = compare([("planar_2dof", None), ("ur5", None)], tmp_path, duration=1.5,
-                   progress=False, estimators=kinds, tune=False)
+    rows = compare(
+        [("planar_2dof", None), ("ur5", None)],
+        tmp_path,
+        duration=1.5,
+        progress=False,
+        estimators=kinds,
+        tune=False,
+    )
     header = (tmp_path / "comparison.csv").read_text().splitlines()[0].split(",")
     assert header == list(COLUMNS)
     md = (tmp_path / "comparison.md").read_text()

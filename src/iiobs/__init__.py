@@ -44,8 +44,8 @@ _EXPORTS = {
     "TrueVelocity": ".estimators",
     "VelocityEstimator": ".estimators",
     "Wall": ".teleop",
-    "bundled_robot_names": ".model.robot",
-    "cached_bounds": ".model.bounds",
+    "bundled_robot_names": ".model.sources",
+    "cached_bounds": ".model.bounds_cache",
     "check_gains": ".teleop",
     "design_damping": ".teleop",
     "driver_for": ".teleop",
@@ -70,19 +70,50 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:
-    from .model.bounds import Bounds, BoundsSearch, cached_bounds, estimate_bounds
-    from .errors import (ConfigError, DivergedError, EngineError, IiobsError, InputError, LogError,
-                         ModelError)
-    from .estimators import (AugmentedIIObserver, FiniteDifference, FrictionCompensated,
-                             KinematicKalman, LevantDifferentiator, ModelKalman, TrueVelocity,
-                             VelocityEstimator)
+    from .errors import (
+        ConfigError,
+        DivergedError,
+        EngineError,
+        IiobsError,
+        InputError,
+        LogError,
+        ModelError,
+    )
+    from .estimators import (
+        AugmentedIIObserver,
+        FiniteDifference,
+        FrictionCompensated,
+        KinematicKalman,
+        LevantDifferentiator,
+        ModelKalman,
+        TrueVelocity,
+        VelocityEstimator,
+    )
+    from .model.bounds import Bounds, BoundsSearch, estimate_bounds
+    from .model.bounds_cache import cached_bounds
     from .model.friction import FrictionModel
+    from .model.robot import Robot, load_robot
+    from .model.sources import bundled_robot_names
     from .realism import Realism, realism_from_table
-    from .model.robot import Robot, bundled_robot_names, load_robot
-    from .teleop import (ConstantDelay, DelayChannel, DelayProfile, GainCheck, HumanForce,
-                         JitterDelay, PacketChannel, PDGains, SinusoidalDelay, TeleopResult,
-                         Teleoperator, TraceDelay, Wall, check_gains, design_damping, driver_for,
-                         simulate_batch)
+    from .teleop import (
+        ConstantDelay,
+        DelayChannel,
+        DelayProfile,
+        GainCheck,
+        HumanForce,
+        JitterDelay,
+        PacketChannel,
+        PDGains,
+        SinusoidalDelay,
+        Teleoperator,
+        TeleopResult,
+        TraceDelay,
+        Wall,
+        check_gains,
+        design_damping,
+        driver_for,
+        simulate_batch,
+    )
 
 __all__ = [
     "AugmentedIIObserver",

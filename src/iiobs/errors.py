@@ -32,7 +32,13 @@ class DivergedError(IiobsError):
     """A run or an estimator diverged: at ``time`` (s), on ``side`` (master or slave, or None
     for an estimator alone), at ``joint`` (index, or None), in ``quantity``."""
 
-    def __init__(self, message: str, time: float | None = None, side: str | None = None,
-                 joint: int | None = None, quantity: str | None = None) -> None:
+    def __init__(
+        self,
+        message: str,
+        time: float | None = None,
+        side: str | None = None,
+        joint: int | None = None,
+        quantity: str | None = None,
+    ) -> None:
         super().__init__(message)
         self.time, self.side, self.joint, self.quantity = time, side, joint, quantity

@@ -29,8 +29,9 @@ def output_folder(path: str | os.PathLike, option: str = "--out") -> Path:
     return out
 
 
-def output_file(path: str | os.PathLike, option: str = "--out", suffix: str | None = None,
-                what: str = "file") -> Path:
+def output_file(
+    path: str | os.PathLike, option: str = "--out", suffix: str | None = None, what: str = "file"
+) -> Path:
     """``path`` as an output file (with ``suffix``, when given), checked; its folder is made
     when it is written."""
     out = Path(path)

@@ -12,8 +12,9 @@ class Progress:
     and an optional detail, :meth:`done` at the end. ``enabled = False`` (or stderr not a
     terminal) prints nothing; ``always`` prints even off a terminal, one line per update."""
 
-    def __init__(self, label: str, total: float, enabled: bool = True,
-                 always: bool = False) -> None:
+    def __init__(
+        self, label: str, total: float, enabled: bool = True, always: bool = False
+    ) -> None:
         self.label, self.total = label, max(float(total), 1e-300)
         self.tty = sys.stderr.isatty()
         self.enabled = enabled and (self.tty or always)
@@ -41,8 +42,12 @@ class Progress:
         """A free-form state (``label: text``) in place of a percentage."""
         if self.enabled:
             line = f"{self.label}: {text}"
-            print((f"\r{line}".ljust(72)) if self.tty else line, end="" if self.tty else "\n",
-                  file=sys.stderr, flush=True)
+            print(
+                (f"\r{line}".ljust(72)) if self.tty else line,
+                end="" if self.tty else "\n",
+                file=sys.stderr,
+                flush=True,
+            )
 
     def done(self, detail: str = "") -> None:
         if not self.enabled:

@@ -11,8 +11,9 @@ import copy
 import json
 import math
 import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -44,8 +45,9 @@ def num_vec_or(*words: str) -> Callable[[Any], bool]:
 
 
 def nonneg_num_or_vec(v) -> bool:
-    return (is_num(v) and v >= 0) or (isinstance(v, list) and len(v) > 0
-                                      and all(is_num(x) and x >= 0 for x in v))
+    return (is_num(v) and v >= 0) or (
+        isinstance(v, list) and len(v) > 0 and all(is_num(x) and x >= 0 for x in v)
+    )
 
 
 POS = lambda v: is_num(v) and v > 0  # noqa: E731
@@ -63,8 +65,9 @@ def section(table: dict, schema: dict, where: str, source: str) -> dict:
         raise ConfigError(f"{source}: [{where}] must be a table")
     unknown = sorted(set(table) - set(schema))
     if unknown:
-        raise ConfigError(f"{source}: unknown key '{unknown[0]}' in [{where}] "
-                         f"(allowed: {', '.join(schema)})")
+        raise ConfigError(
+            f"{source}: unknown key '{unknown[0]}' in [{where}] (allowed: {', '.join(schema)})"
+        )
     out = {}
     for key, (default, ok, what) in schema.items():
         if key not in table and default is REQUIRED:

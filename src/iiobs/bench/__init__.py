@@ -14,9 +14,19 @@ import tempfile
 from pathlib import Path
 
 from ..model.chains import write_chain
-from .measure import (ARMS, CHAINS, PANDA_FINGERS, batched_costs, bounds_times, estimator_costs,
-                      plant_costs, python_driver_costs, realism_step_costs, step_costs,
-                      sweep_throughput)
+from .measure import (
+    ARMS,
+    CHAINS,
+    PANDA_FINGERS,
+    batched_costs,
+    bounds_times,
+    estimator_costs,
+    plant_costs,
+    python_driver_costs,
+    realism_step_costs,
+    step_costs,
+    sweep_throughput,
+)
 from .memory import memory
 from .report import plot, report
 
@@ -31,9 +41,12 @@ def run(out: Path, quick: bool = False) -> str:
     rows = [step_costs(name, locked, number, repeat) for name, locked in names]
     print("bounds estimation...", file=sys.stderr, flush=True)
     with tempfile.TemporaryDirectory() as tmp:
-        chains = [(str(write_chain(n, tmp)), []) for n in (2, 5, 10, 20, 30, 40, 50)]
-        btimes = bounds_times([("planar_2dof", []), ("ur5", []), ("panda", PANDA_FINGERS),
-                               ("talos_arm", [])] + chains)
+        chains: list[tuple[str, list]] = [
+            (str(write_chain(n, tmp)), []) for n in (2, 5, 10, 20, 30, 40, 50)
+        ]
+        btimes = bounds_times(
+            [("planar_2dof", []), ("ur5", []), ("panda", PANDA_FINGERS), ("talos_arm", [])] + chains
+        )
     print("control step per realism preset and estimator...", file=sys.stderr, flush=True)
     real = realism_step_costs(0.5 if quick else 4.0)
     print("the Python driver...", file=sys.stderr, flush=True)
@@ -43,8 +56,9 @@ def run(out: Path, quick: bool = False) -> str:
     print("batches...", file=sys.stderr, flush=True)
     batched = batched_costs((1, 4, 16) if quick else (1, 16, 64, 256), 0.2 if quick else 0.5)
     print("estimators...", file=sys.stderr, flush=True)
-    est = estimator_costs([("planar_2dof", []), ("panda", PANDA_FINGERS), ("chain_20", [])],
-                          number // 4, repeat)
+    est = estimator_costs(
+        [("planar_2dof", []), ("panda", PANDA_FINGERS), ("chain_20", [])], number // 4, repeat
+    )
     print("memory of a long run...", file=sys.stderr, flush=True)
     mem = memory(60.0 if quick else 600.0, 10)
     print("sweep throughput...", file=sys.stderr, flush=True)
@@ -63,8 +77,11 @@ def main(argv=None) -> int:
     import argparse
 
     parser = argparse.ArgumentParser(prog="iiobs bench", description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default="benchmarks",
-                        help="folder for RESULTS.md and cost_vs_n.png (default: benchmarks)")
+    parser.add_argument(
+        "--out",
+        default="benchmarks",
+        help="folder for RESULTS.md and cost_vs_n.png (default: benchmarks)",
+    )
     parser.add_argument("--quick", action="store_true", help="fewer repetitions (a smoke run)")
     args = parser.parse_args(argv)
     from ..errors import IiobsError

@@ -8,6 +8,7 @@ import os
 import tempfile
 import time
 import timeit
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -15,21 +16,33 @@ import pinocchio as pin
 
 from .. import native
 from ..estimators import ESTIMATORS, AugmentedIIObserver, FiniteDifference, build
-from ..model.bounds import Bounds, cached_bounds
+from ..model.bounds import Bounds
+from ..model.bounds_cache import cached_bounds
 from ..model.robot import load_robot
 from ..realism import PRESET_NAMES
-from ..scenario import arm_scenario, paper_scenario, prepare_run, resolve, run_prepared
+from ..scenario import PreparedRun, arm_scenario, paper_scenario, prepare_run, resolve, run_prepared
 
 PANDA_FINGERS = ["panda_finger_joint1", "panda_finger_joint2"]
-ARMS = [("planar_2dof", []), ("ur5", []), ("talos_arm", []), ("panda", PANDA_FINGERS),
-        ("baxter", [])]
+ARMS = [
+    ("planar_2dof", []),
+    ("ur5", []),
+    ("talos_arm", []),
+    ("panda", PANDA_FINGERS),
+    ("baxter", []),
+]
 CHAINS = [2, 5, 10, 20, 35, 50]
 #: Arm pairs of the control-step tables: (label, scenario maker).
-PAIRS = (("paper (planar_2dof)", paper_scenario), ("ur5 (6 DOF)", lambda: arm_scenario("ur5")),
-         ("panda (7 DOF)", lambda: arm_scenario("panda")))
+PAIRS = (
+    ("paper (planar_2dof)", paper_scenario),
+    ("ur5 (6 DOF)", lambda: arm_scenario("ur5")),
+    ("panda (7 DOF)", lambda: arm_scenario("panda")),
+)
 #: (label, plant_dt, integrator) of the plant table.
-PLANTS = (("RK4, plant at 0.5 ms (default)", "auto", "rk4"), ("RK4, plant at 1 ms", 1e-3, "rk4"),
-          ("semi-implicit Euler, plant at 1 ms", 1e-3, "semi_implicit_euler"))
+PLANTS = (
+    ("RK4, plant at 0.5 ms (default)", "auto", "rk4"),
+    ("RK4, plant at 1 ms", 1e-3, "rk4"),
+    ("semi-implicit Euler, plant at 1 ms", 1e-3, "semi_implicit_euler"),
+)
 #: Pinocchio calls of one step of each estimator: (ABA, CRBA).
 ESTIMATOR_CALLS = {"observer": (1, 0), "observer_dob": (1, 1), "model_kalman": (1, 0)}
 
@@ -61,8 +74,9 @@ def step_costs(name: str, locked, number: int, repeat: int) -> dict:
     fd = FiniteDifference(robot.nv, 50.0)
     fd.reset(y)
     return {
-        "robot": name, "nv": robot.nv,
-        "aba": _median_us(lambda: pin.aba(m, d, cfg, v, u), number, repeat),
+        "robot": name,
+        "nv": robot.nv,
+        "aba": _median_us(partial(pin.aba, m, d, cfg, v, u), number, repeat),
         "observer": _median_us(lambda: obs.step(y, u, 1e-3), number, repeat),
         "fd": _median_us(lambda: fd.step(y, u, 1e-3), number, repeat),
         "cpp_aba": native.floor(robot.model, y, v, u, robot.frame_index)["aba"],
@@ -72,7 +86,7 @@ def step_costs(name: str, locked, number: int, repeat: int) -> dict:
 def estimator_costs(names, number: int, repeat: int) -> list[dict]:
     """Per-step cost of every estimator at its default knobs through the Python API, against
     one Python ABA call."""
-    rows = []
+    rows: list[dict] = []
     for name, locked in names:
         robot = load_robot(name, locked_joints=locked)
         rng = np.random.default_rng(0)
@@ -80,13 +94,16 @@ def estimator_costs(names, number: int, repeat: int) -> list[dict]:
         u = robot.gravity(y) + 0.1  # non-zero: see step_costs
         cfg, v = robot.configuration(y), 0.05 * np.ones(robot.nv)
         m, d = robot.model, robot.data
-        row = {"robot": name, "nv": robot.nv,
-               "aba": _median_us(lambda: pin.aba(m, d, cfg, v, u), number, repeat)}
+        row = {
+            "robot": name,
+            "nv": robot.nv,
+            "aba": _median_us(partial(pin.aba, m, d, cfg, v, u), number, repeat),
+        }
         observer = {"bounds": _quick_bounds(robot, y)}
         for kind in ESTIMATORS:
             est = build(kind, robot, {}, observer, rate_hz=1000.0)
             est.reset(y, xh0=v)
-            row[kind] = _median_us(lambda: est.step(y, u, 1e-3), number, repeat)
+            row[kind] = _median_us(partial(est.step, y, u, 1e-3), number, repeat)
         rows.append(row)
     return rows
 
@@ -109,7 +126,8 @@ def calls_per_step(tele, plan) -> dict[str, dict[str, float]]:
             "aba": stages + est_aba,
             "frame_jacobian": stages if force is not None else 0.0,
             "gravity": 1.0 if tele.gravity_compensation else 0.0,
-            "crba": log + est_crba, "frame_position": 0.0 if force is not None else log,
+            "crba": log + est_crba,
+            "frame_position": 0.0 if force is not None else log,
             "rnea": residual,
         }
     return out
@@ -136,35 +154,45 @@ def floor_us(tele, plan) -> float:
     return total
 
 
-def _best_step_us(setup, feedback: str, seconds: float, repeat: int = 2,
-                  engine: str = "auto") -> tuple[float, object]:
+def _best_step_us(
+    setup, feedback: str, seconds: float, repeat: int = 2, engine: str = "auto"
+) -> tuple[float, PreparedRun]:
     """The control step (us) of a whole run, the best of ``repeat``; and the run."""
-    best, run = np.inf, None
+    best = np.inf
     for _ in range(repeat):
         prepared = prepare_run(setup, feedback, seconds)
-        res = prepared.tele.run(prepared.plan, prepared.tele.start(**prepared.initial),
-                                engine=engine)
+        res = prepared.tele.run(
+            prepared.plan, prepared.tele.start(**prepared.initial), engine=engine
+        )
         if res.diverged:
-            raise RuntimeError(f"{setup.scenario.name} [{feedback}]: benchmark run diverged: "
-                               f"{res.diverged}")
+            raise RuntimeError(
+                f"{setup.scenario.name} [{feedback}]: benchmark run diverged: {res.diverged}"
+            )
         best = min(best, res.info["wall_clock_s"] / prepared.plan.steps * 1e6)
-        run = prepared
-    return best, run
+    return best, prepared
 
 
 def realism_step_costs(seconds: float) -> list[dict]:
     """Per arm pair, realism preset and estimator (default knobs): the control step (us) of a
     whole run in the compiled driver with the scenario's logging, the C++ floor of its calls,
     and the ratios to the floor and to the ideal step of the same pair and estimator."""
-    rows = []
+    rows: list[dict] = []
     for label, make in PAIRS:
         for preset in PRESET_NAMES:
             setup = resolve(make().with_realism(preset, 1))
             for feedback in ("state",) + ESTIMATORS:
                 step, run = _best_step_us(setup, feedback, seconds)
                 floor = floor_us(run.tele, run.plan)
-                rows.append({"pair": label, "realism": preset, "estimator": feedback,
-                             "step_us": step, "floor_us": floor, "vs_floor": step / floor})
+                rows.append(
+                    {
+                        "pair": label,
+                        "realism": preset,
+                        "estimator": feedback,
+                        "step_us": step,
+                        "floor_us": floor,
+                        "vs_floor": step / floor,
+                    }
+                )
     ideal = {(r["pair"], r["estimator"]): r["step_us"] for r in rows if r["realism"] == "ideal"}
     for r in rows:
         r["vs_ideal"] = r["step_us"] / ideal[r["pair"], r["estimator"]]
@@ -194,7 +222,7 @@ def python_driver_costs(seconds: float) -> list[dict]:
     """Per arm pair: the observer's ideal control step in the compiled driver, in the Python
     driver (the same C++ functions called step by step), and with the observer behind a
     Python class of one's own (what a user's estimator costs)."""
-    rows = []
+    rows: list[dict] = []
     for label, make in PAIRS:
         setup = resolve(make())
         compiled, _ = _best_step_us(setup, "observer", seconds)
@@ -204,8 +232,15 @@ def python_driver_costs(seconds: float) -> list[dict]:
             side.estimator = _PythonObserver(side.estimator)
         res = prepared.tele.run(prepared.plan, prepared.tele.start(**prepared.initial))
         own = res.info["wall_clock_s"] / prepared.plan.steps * 1e6
-        rows.append({"pair": label, "compiled_us": compiled, "python_us": python,
-                     "own_class_us": own, "engine_own": res.info["engine"]})
+        rows.append(
+            {
+                "pair": label,
+                "compiled_us": compiled,
+                "python_us": python,
+                "own_class_us": own,
+                "engine_own": res.info["engine"],
+            }
+        )
     return rows
 
 
@@ -213,7 +248,7 @@ def plant_costs(seconds: float) -> list[dict]:
     """Per arm pair and plant integrator: the observer's ideal control step (us) of a whole run
     of ``seconds`` with the scenario's logging, its real-time factor, the C++ floor of its calls
     and the ratio."""
-    rows = []
+    rows: list[dict] = []
     for label, make in PAIRS:
         for plant, plant_dt, integrator in PLANTS:
             sc = make()
@@ -221,23 +256,32 @@ def plant_costs(seconds: float) -> list[dict]:
             sc.values["control"]["integrator"] = integrator
             step, run = _best_step_us(resolve(sc), "observer", seconds)
             floor = floor_us(run.tele, run.plan)
-            rows.append({"pair": label, "plant": plant, "log_every": sc["control"]["log_every"],
-                         "step_us": step, "floor_us": floor, "ratio": step / floor,
-                         "realtime_factor": 1e6 * run.plan.control_dt / step,
-                         "seconds": seconds})
+            rows.append(
+                {
+                    "pair": label,
+                    "plant": plant,
+                    "log_every": sc["control"]["log_every"],
+                    "step_us": step,
+                    "floor_us": floor,
+                    "ratio": step / floor,
+                    "realtime_factor": 1e6 * run.plan.control_dt / step,
+                    "seconds": seconds,
+                }
+            )
     return rows
 
 
 def batched_costs(ks=(1, 16, 64, 256), seconds: float = 0.5) -> list[dict]:
     """Per-run control step (us) of K panda pairs in one call of the engine (each its own
     draw of typical realism: plant errors, friction, sensors, channels), against K = 1."""
+
     def setup_of(seed: int):
         sc = arm_scenario("panda").with_realism("typical", seed)
         sc.values["control"]["log_every"] = 10
         return resolve(sc)
 
     setups = [setup_of(seed) for seed in range(max(ks))]
-    rows = []
+    rows: list[dict] = []
     for k in ks:
         runs = [prepare_run(setups[i], "observer", seconds) for i in range(k)]
         start = time.perf_counter()
@@ -253,7 +297,7 @@ def batched_costs(ks=(1, 16, 64, 256), seconds: float = 0.5) -> list[dict]:
 
 def bounds_times(names) -> list[dict]:
     """Seconds of the default bounds search per robot, and of a second, cached call."""
-    rows = []
+    rows: list[dict] = []
     with tempfile.TemporaryDirectory() as tmp:
         cache = os.environ.get("IIOBS_CACHE_DIR")
         os.environ["IIOBS_CACHE_DIR"] = tmp
@@ -263,13 +307,20 @@ def bounds_times(names) -> list[dict]:
                 start = time.perf_counter()
                 b = cached_bounds(robot)
                 seconds = time.perf_counter() - start
+                assert b.search is not None  # estimated: it says how
                 start = time.perf_counter()
                 cached_bounds(load_robot(name, locked_joints=locked))
-                rows.append({"robot": Path(name).stem, "nv": robot.nv, "seconds": seconds,
-                             "cached_seconds": time.perf_counter() - start,
-                             "samples": b.search.samples,
-                             "coriolis_samples": b.search.coriolis_samples,
-                             "evaluations": b.search.evaluations})
+                rows.append(
+                    {
+                        "robot": Path(name).stem,
+                        "nv": robot.nv,
+                        "seconds": seconds,
+                        "cached_seconds": time.perf_counter() - start,
+                        "samples": b.search.samples,
+                        "coriolis_samples": b.search.coriolis_samples,
+                        "evaluations": b.search.evaluations,
+                    }
+                )
         finally:
             if cache is None:
                 del os.environ["IIOBS_CACHE_DIR"]
@@ -284,27 +335,34 @@ def sweep_throughput(points: int = 8, seconds: float = 2.0) -> list[dict]:
     LocalCluster; each executor's start-up included, as a user pays it."""
     from ..studies.sweep import parse_sweep, run_sweep
 
-    sweep = parse_sweep({"duration": seconds, "base": {"control": {"log_every": 10}},
-                         "axes": {"realism": ["typical"], "seed": list(range(points))}},
-                        "bench sweep")
+    sweep = parse_sweep(
+        {
+            "duration": seconds,
+            "base": {"control": {"log_every": 10}},
+            "axes": {"realism": ["typical"], "seed": list(range(points))},
+        },
+        "bench sweep",
+    )
     from distributed import LocalCluster
 
-    rows = []
+    rows: list[dict] = []
 
     def timed(label: str, workers: int, dask: str | None) -> None:
         with tempfile.TemporaryDirectory() as tmp:
             start = time.perf_counter()
             run_sweep(sweep, tmp, workers=workers, dask=dask, progress=False)
             wall = time.perf_counter() - start
-        rows.append({"executor": label, "points": points, "seconds": wall,
-                     "per_minute": 60 * points / wall})
+        rows.append(
+            {"executor": label, "points": points, "seconds": wall, "per_minute": 60 * points / wall}
+        )
 
     timed("local, 1 process", 1, None)
     timed("local, 2 processes", 2, None)
     timed("Dask LocalCluster, 2 processes (started by the sweep)", 2, "local")
     # a cluster that is already up, as a user's cluster is: its address, no start-up timed
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as cluster:
+    with LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
         timed("Dask cluster already running, 2 workers", 2, cluster.scheduler_address)
     for row in rows[2:]:
         row["overhead"] = row["seconds"] / rows[1]["seconds"] - 1

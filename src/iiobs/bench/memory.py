@@ -29,14 +29,23 @@ def measure(seconds: float, log_every: int) -> dict:
     res = simulate(setup, "observer", duration=seconds)
     peak = peak_mb()
     size = sum(a.nbytes for a in res.series.values()) + res.t.nbytes
-    return {"peak_rss_mb": peak, "growth_mb": peak - before, "log_mb": size / 2**20,
-            "samples": int(res.t.size), "stable": res.diverged is None}
+    return {
+        "peak_rss_mb": peak,
+        "growth_mb": peak - before,
+        "log_mb": size / 2**20,
+        "samples": int(res.t.size),
+        "stable": res.diverged is None,
+    }
 
 
 def memory(seconds: float, log_every: int) -> dict:
     """:func:`measure` in a fresh process (so that nothing measured before counts)."""
-    out = subprocess.run([sys.executable, "-m", "iiobs.bench.memory", str(seconds),
-                          str(log_every)], capture_output=True, text=True, check=True)
+    out = subprocess.run(
+        [sys.executable, "-m", "iiobs.bench.memory", str(seconds), str(log_every)],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     row = json.loads(out.stdout)
     row.update(seconds=seconds, log_every=log_every)
     return row

@@ -23,8 +23,12 @@ def plot(rows: list[dict], path: Path) -> None:
     chains = [r for r in rows if r["robot"].startswith("chain_")]
     n = [r["nv"] for r in chains]
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
-    for key, label in (("aba", "pinocchio.aba (Python)"), ("observer", "observer step"),
-                       ("fd", "finite-difference step"), ("cpp_aba", "ABA in C++")):
+    for key, label in (
+        ("aba", "pinocchio.aba (Python)"),
+        ("observer", "observer step"),
+        ("fd", "finite-difference step"),
+        ("cpp_aba", "ABA in C++"),
+    ):
         a1.plot(n, [r[key] for r in chains], "o-", label=label)
     a1.set_xlabel("n (links)")
     a1.set_ylabel("time per call (us)")
@@ -50,8 +54,11 @@ def _f(x, fmt="{:.2f}") -> str:
 def report(rows, btimes, real, drivers, plants, batched, est, mem, sweeps) -> str:
     cpu = platform.processor() or platform.machine()
     try:
-        model = next(line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
-                     if line.startswith("model name"))
+        model = next(
+            line.split(":", 1)[1].strip()
+            for line in Path("/proc/cpuinfo").read_text().splitlines()
+            if line.startswith("model name")
+        )
     except (OSError, StopIteration):
         model = cpu
     import scipy
@@ -80,76 +87,139 @@ def report(rows, btimes, real, drivers, plants, batched, est, mem, sweeps) -> st
         "step / ideal step |",
         "|---|---|---|---|---|---|---|",
     ]
-    lines += [f"| {r['pair']} | {r['realism']} | {r['estimator']} | {r['step_us']:.1f} | "
-              f"{r['floor_us']:.1f} | {r['vs_floor']:.2f} | {r['vs_ideal']:.2f} |" for r in real]
+    lines += [
+        f"| {r['pair']} | {r['realism']} | {r['estimator']} | {r['step_us']:.1f} | "
+        f"{r['floor_us']:.1f} | {r['vs_floor']:.2f} | {r['vs_ideal']:.2f} |"
+        for r in real
+    ]
     worst_floor = max(real, key=lambda r: r["vs_floor"])
     worst_ideal = max(real, key=lambda r: r["vs_ideal"])
-    lines += ["", f"Worst step / floor: {worst_floor['vs_floor']:.2f} ({worst_floor['pair']}, "
-              f"{worst_floor['realism']}, {worst_floor['estimator']}); worst realism step / "
-              f"ideal step: {worst_ideal['vs_ideal']:.2f} ({worst_ideal['pair']}, "
-              f"{worst_ideal['realism']}, {worst_ideal['estimator']}).", "",
-              "## The Python driver (observer, ideal)", "",
-              "The same run stepped from Python (`engine=\"python\"`: the same C++ functions, "
-              "called step by step), and with the observer behind a Python class of one's own "
-              "(which always takes the Python driver).", "",
-              "| pair | compiled driver (us) | Python driver (us) | a Python estimator class (us) "
-              "|", "|---|---|---|---|"]
-    lines += [f"| {r['pair']} | {r['compiled_us']:.1f} | {r['python_us']:.1f} "
-              f"(x{r['python_us'] / r['compiled_us']:.2f}) | {r['own_class_us']:.1f} "
-              f"(x{r['own_class_us'] / r['compiled_us']:.2f}) |" for r in drivers]
-    lines += ["", "## Plant integrators (observer, ideal)", "",
-              f"A whole {plants[0]['seconds']:.0f} s run per pair and integrator, with the "
-              "scenario's logging; floor as above.", "",
-              "| pair | plant | log every | step (us) | C++ floor (us) | ratio | real-time factor |",
-              "|---|---|---|---|---|---|---|"]
-    lines += [f"| {r['pair']} | {r['plant']} | {r['log_every']} | {r['step_us']:.1f} | "
-              f"{r['floor_us']:.1f} | {r['ratio']:.2f} | {r['realtime_factor']:.1f} |"
-              for r in plants]
-    lines += ["", "## Batches (panda pairs, typical realism, log every 10)", "",
-              "K runs, each its own draw of the typical preset (plant errors, friction, sensors, "
-              "channels), advanced in one call of the engine; per-run cost of a control step.",
-              "", "| K | per-run step (us) | vs K = 1 |", "|---|---|---|"]
+    lines += [
+        "",
+        f"Worst step / floor: {worst_floor['vs_floor']:.2f} ({worst_floor['pair']}, "
+        f"{worst_floor['realism']}, {worst_floor['estimator']}); worst realism step / "
+        f"ideal step: {worst_ideal['vs_ideal']:.2f} ({worst_ideal['pair']}, "
+        f"{worst_ideal['realism']}, {worst_ideal['estimator']}).",
+        "",
+        "## The Python driver (observer, ideal)",
+        "",
+        'The same run stepped from Python (`engine="python"`: the same C++ functions, '
+        "called step by step), and with the observer behind a Python class of one's own "
+        "(which always takes the Python driver).",
+        "",
+        "| pair | compiled driver (us) | Python driver (us) | a Python estimator class (us) |",
+        "|---|---|---|---|",
+    ]
+    lines += [
+        f"| {r['pair']} | {r['compiled_us']:.1f} | {r['python_us']:.1f} "
+        f"(x{r['python_us'] / r['compiled_us']:.2f}) | {r['own_class_us']:.1f} "
+        f"(x{r['own_class_us'] / r['compiled_us']:.2f}) |"
+        for r in drivers
+    ]
+    lines += [
+        "",
+        "## Plant integrators (observer, ideal)",
+        "",
+        f"A whole {plants[0]['seconds']:.0f} s run per pair and integrator, with the "
+        "scenario's logging; floor as above.",
+        "",
+        "| pair | plant | log every | step (us) | C++ floor (us) | ratio | real-time factor |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    lines += [
+        f"| {r['pair']} | {r['plant']} | {r['log_every']} | {r['step_us']:.1f} | "
+        f"{r['floor_us']:.1f} | {r['ratio']:.2f} | {r['realtime_factor']:.1f} |"
+        for r in plants
+    ]
+    lines += [
+        "",
+        "## Batches (panda pairs, typical realism, log every 10)",
+        "",
+        "K runs, each its own draw of the typical preset (plant errors, friction, sensors, "
+        "channels), advanced in one call of the engine; per-run cost of a control step.",
+        "",
+        "| K | per-run step (us) | vs K = 1 |",
+        "|---|---|---|",
+    ]
     lines += [f"| {r['k']} | {r['per_run_us']:.1f} | {r['vs_single']:.2f} |" for r in batched]
-    lines += ["", "## Per-step cost through the Python API", "",
-              "One `step` call of the observer and of the first-order finite difference on a "
-              "robot, against one `pinocchio.aba` Python call and one ABA in C++ on the same "
-              "model (`iiobs.native.floor`, median of 7 x 20000 calls).", "",
-              "| robot | nv | aba C++ (us) | aba Python (us) | observer step (us) | observer / aba | "
-              "FD step (us) | FD / aba |", "|---|---|---|---|---|---|---|---|"]
-    lines += [f"| {r['robot']} | {r['nv']} | {_f(r['cpp_aba'])} | {r['aba']:.2f} | "
-              f"{r['observer']:.2f} | {r['observer'] / r['aba']:.2f} | {r['fd']:.2f} | "
-              f"{r['fd'] / r['aba']:.2f} |" for r in rows]
+    lines += [
+        "",
+        "## Per-step cost through the Python API",
+        "",
+        "One `step` call of the observer and of the first-order finite difference on a "
+        "robot, against one `pinocchio.aba` Python call and one ABA in C++ on the same "
+        "model (`iiobs.native.floor`, median of 7 x 20000 calls).",
+        "",
+        "| robot | nv | aba C++ (us) | aba Python (us) | observer step (us) | observer / aba | "
+        "FD step (us) | FD / aba |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    lines += [
+        f"| {r['robot']} | {r['nv']} | {_f(r['cpp_aba'])} | {r['aba']:.2f} | "
+        f"{r['observer']:.2f} | {r['observer'] / r['aba']:.2f} | {r['fd']:.2f} | "
+        f"{r['fd'] / r['aba']:.2f} |"
+        for r in rows
+    ]
     if est:
-        lines += ["", "Every estimator at its default knobs: microseconds per `step`, and in "
-                  "brackets the ratio to one `pinocchio.aba` Python call on the same model.", "",
-                  "| robot | nv | aba (us) | " + " | ".join(ESTIMATORS) + " |",
-                  "|---|---|---|" + "---|" * len(ESTIMATORS)]
-        lines += [f"| {r['robot']} | {r['nv']} | {r['aba']:.2f} | "
-                  + " | ".join(f"{r[k]:.2f} ({r[k] / r['aba']:.1f})" for k in ESTIMATORS) + " |"
-                  for r in est]
-    lines += ["", "## Bounds estimation", "",
-              "Default search (no budget); the second call reads the bounds cache.", "",
-              "| robot | nv | seconds | second call (s) | samples of M | samples of C | "
-              "evaluations |", "|---|---|---|---|---|---|---|"]
-    lines += [f"| {b['robot']} | {b['nv']} | {b['seconds']:.2f} | {b['cached_seconds']:.3f} | "
-              f"{b['samples']} | {b['coriolis_samples']} | {b['evaluations']} |" for b in btimes]
+        lines += [
+            "",
+            "Every estimator at its default knobs: microseconds per `step`, and in "
+            "brackets the ratio to one `pinocchio.aba` Python call on the same model.",
+            "",
+            "| robot | nv | aba (us) | " + " | ".join(ESTIMATORS) + " |",
+            "|---|---|---|" + "---|" * len(ESTIMATORS),
+        ]
+        lines += [
+            f"| {r['robot']} | {r['nv']} | {r['aba']:.2f} | "
+            + " | ".join(f"{r[k]:.2f} ({r[k] / r['aba']:.1f})" for k in ESTIMATORS)
+            + " |"
+            for r in est
+        ]
+    lines += [
+        "",
+        "## Bounds estimation",
+        "",
+        "Default search (no budget); the second call reads the bounds cache.",
+        "",
+        "| robot | nv | seconds | second call (s) | samples of M | samples of C | evaluations |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    lines += [
+        f"| {b['robot']} | {b['nv']} | {b['seconds']:.2f} | {b['cached_seconds']:.3f} | "
+        f"{b['samples']} | {b['coriolis_samples']} | {b['evaluations']} |"
+        for b in btimes
+    ]
     if sweeps:
-        lines += ["", "## Sweep throughput", "",
-                  f"One grid of {sweeps[0]['points']} points (the paper's scenario under typical "
-                  "realism, one seed each), start-up of each executor included.", "",
-                  "| executor | seconds | points per minute | vs the local pool |",
-                  "|---|---|---|---|"]
-        lines += [f"| {r['executor']} | {r['seconds']:.1f} | {r['per_minute']:.1f} | "
-                  + (f"{100 * r['overhead']:+.0f} %" if "overhead" in r else "") + " |"
-                  for r in sweeps]
-    lines += ["", "## Memory", "",
-              f"{mem['seconds']:.0f} s of the paper's scenario at 1 kHz, logging every "
-              f"{mem['log_every']} steps ({mem['samples']} samples): the time series take "
-              f"{mem['log_mb']:.1f} MB (budget: 64 MB; logging every step would take 10 times "
-              f"that). The run raised the process's peak RSS by {mem['growth_mb']:.1f} MB, to "
-              f"{mem['peak_rss_mb']:.0f} MB (Python, numpy and Pinocchio included). Delay "
-              "channels keep only the samples a later read can need.", "",
-              "![cost against n](cost_vs_n.png)", ""]
+        lines += [
+            "",
+            "## Sweep throughput",
+            "",
+            f"One grid of {sweeps[0]['points']} points (the paper's scenario under typical "
+            "realism, one seed each), start-up of each executor included.",
+            "",
+            "| executor | seconds | points per minute | vs the local pool |",
+            "|---|---|---|---|",
+        ]
+        lines += [
+            f"| {r['executor']} | {r['seconds']:.1f} | {r['per_minute']:.1f} | "
+            + (f"{100 * r['overhead']:+.0f} %" if "overhead" in r else "")
+            + " |"
+            for r in sweeps
+        ]
+    lines += [
+        "",
+        "## Memory",
+        "",
+        f"{mem['seconds']:.0f} s of the paper's scenario at 1 kHz, logging every "
+        f"{mem['log_every']} steps ({mem['samples']} samples): the time series take "
+        f"{mem['log_mb']:.1f} MB (budget: 64 MB; logging every step would take 10 times "
+        f"that). The run raised the process's peak RSS by {mem['growth_mb']:.1f} MB, to "
+        f"{mem['peak_rss_mb']:.0f} MB (Python, numpy and Pinocchio included). Delay "
+        "channels keep only the samples a later read can need.",
+        "",
+        "![cost against n](cost_vs_n.png)",
+        "",
+    ]
     return "\n".join(lines)
 
 

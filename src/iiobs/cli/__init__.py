@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import Sequence
+from collections.abc import Sequence
 
 from ..errors import IiobsError
 from . import bounds, compare, estimate, identify, replay, run, sweep, tune
@@ -16,14 +16,17 @@ COMMANDS = (bounds, run, replay, tune, compare, sweep, estimate, identify)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = Parser(prog="iiobs", description="Velocity observers and delayed teleoperation "
-                                              "for any fixed-base URDF.")
+    parser = Parser(
+        prog="iiobs",
+        description="Velocity observers and delayed teleoperation for any fixed-base URDF.",
+    )
     sub = parser.add_subparsers(dest="command", required=True)
     for command in COMMANDS:
         command.add_parser(sub)
     # parsed by iiobs.bench itself (see main); listed here for --help
-    sub.add_parser("bench", help="per-step cost benchmarks; writes benchmarks/RESULTS.md",
-                   add_help=False)
+    sub.add_parser(
+        "bench", help="per-step cost benchmarks; writes benchmarks/RESULTS.md", add_help=False
+    )
     return parser
 
 

@@ -17,20 +17,30 @@ def add_parser(sub) -> None:
     robot_options(p)
     p.add_argument("--samples", type=int, default=None, help="quasi-random samples")
     budget_option(p)
-    p.add_argument("--no-cache", action="store_true",
-                   help="compute even if the bounds of this model are in the cache")
+    p.add_argument(
+        "--no-cache",
+        action="store_true",
+        help="compute even if the bounds of this model are in the cache",
+    )
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..model.bounds import cached_bounds
+    from ..model.bounds_cache import cached_bounds
 
     require_positive("--budget", args.budget, "seconds")
     robot = load_robot_of(args, args.source)
-    bounds = cached_bounds(robot, margin=args.margin, samples=args.samples, budget=args.budget,
-                           progress=True, cache=not args.no_cache)
+    bounds = cached_bounds(
+        robot,
+        margin=args.margin,
+        samples=args.samples,
+        budget=args.budget,
+        progress=True,
+        cache=not args.no_cache,
+    )
     s = bounds.search
+    assert s is not None  # estimated or cached bounds always say how they were found
     if args.json:
         out = {"robot": robot.name, "nv": robot.nv, "joints": robot.joint_names}
         out.update(bounds.as_dict())

@@ -18,19 +18,28 @@ def load_robot_of(args: argparse.Namespace, source: str):
     """The robot of a command's robot options (see :func:`robot_options`)."""
     from ..model.robot import load_robot
 
-    return load_robot(source, locked_joints=args.lock, chain=args.chain, armature=args.armature,
-                      frame=args.frame)
+    return load_robot(
+        source, locked_joints=args.lock, chain=args.chain, armature=args.armature, frame=args.frame
+    )
 
 
 def robot_options(p: argparse.ArgumentParser, lock_help: str = "joints to lock") -> None:
     p.add_argument("--lock", nargs="*", default=[], metavar="JOINT", help=lock_help)
-    p.add_argument("--chain", metavar="ROOT:TIP",
-                   help="keep only the joints from link ROOT to frame TIP (one arm of a tree); "
-                        "lock the rest")
-    p.add_argument("--armature", nargs="+", type=float, metavar="KG_M2",
-                   help="rotor inertia added to M's diagonal: one value or one per joint")
-    p.add_argument("--frame", help="the frame the human and the wall act at (default: the "
-                                   "chain's last)")
+    p.add_argument(
+        "--chain",
+        metavar="ROOT:TIP",
+        help="keep only the joints from link ROOT to frame TIP (one arm of a tree); lock the rest",
+    )
+    p.add_argument(
+        "--armature",
+        nargs="+",
+        type=float,
+        metavar="KG_M2",
+        help="rotor inertia added to M's diagonal: one value or one per joint",
+    )
+    p.add_argument(
+        "--frame", help="the frame the human and the wall act at (default: the chain's last)"
+    )
 
 
 class Parser(argparse.ArgumentParser):
@@ -60,9 +69,11 @@ def warnings_to_stderr():
 
 
 def replay_line(info) -> str:
-    return (f"wrote {info.path} ({info.megabytes:.3g} MB, {info.frames} frames at "
-            f"{info.fps:.3g} per second, {info.geometry}, {info.feedback} run) in "
-            f"{info.seconds:.1f} s")
+    return (
+        f"wrote {info.path} ({info.megabytes:.3g} MB, {info.frames} frames at "
+        f"{info.fps:.3g} per second, {info.geometry}, {info.feedback} run) in "
+        f"{info.seconds:.1f} s"
+    )
 
 
 def realism_line(r: dict) -> str:
@@ -71,26 +82,36 @@ def realism_line(r: dict) -> str:
         side = r[role]
         text = f"{role} torque residual {side['torque_residual_rms_max']:.3g} N m RMS"
         if side["sensor"]:
-            text += (f", {side['sensor']['stale']} stale and {side['sensor']['dropped']} "
-                     "dropped samples")
+            text += (
+                f", {side['sensor']['stale']} stale and {side['sensor']['dropped']} dropped samples"
+            )
         if side["channel_in"]:
             c = side["channel_in"]
-            text += (f", incoming loss {100 * c['loss_fraction']:.2g} % (bursts of "
-                     f"{c['mean_burst']:.2g}), a packet held up to {1e3 * c['hold_max_s']:.3g} ms")
+            text += (
+                f", incoming loss {100 * c['loss_fraction']:.2g} % (bursts of "
+                f"{c['mean_burst']:.2g}), a packet held up to {1e3 * c['hold_max_s']:.3g} ms"
+            )
         parts.append(text + ";")
     return " ".join(parts)[:-1]
 
 
 def log_setup(args: argparse.Namespace):
     """The log, its robot (width checked), trajectory, references and observer parameters."""
-    from ..model.bounds import cached_bounds
-    from ..studies.estimate import references, trajectory
     from ..logs import check_width, load_log
+    from ..model.bounds_cache import cached_bounds
+    from ..studies.estimate import references, trajectory
 
     if not args.robot:
         raise ConfigError("a log needs --robot (the URDF or name of the logged arm)")
-    log = load_log(args.log, time=args.time, q=args.q, tau=args.tau, velocity=args.velocity,
-                   skip_bad=args.skip_bad, side=args.side)
+    log = load_log(
+        args.log,
+        time=args.time,
+        q=args.q,
+        tau=args.tau,
+        velocity=args.velocity,
+        skip_bad=args.skip_bad,
+        side=args.side,
+    )
     robot = load_robot_of(args, args.robot)
     check_width(log, robot)
     traj, n_stale = trajectory(log, args.stale)
@@ -103,18 +124,26 @@ def log_setup(args: argparse.Namespace):
 def log_summary(log, robot, traj, n_stale, args, refs) -> str:
     from ..studies.estimate import DEGREE, HALF_WINDOW
 
-    stale = (f"{n_stale} stale samples dropped" if args.stale == "drop"
-             else f"{n_stale} stale samples kept")
+    stale = (
+        f"{n_stale} stale samples dropped"
+        if args.stale == "drop"
+        else f"{n_stale} stale samples kept"
+    )
     if log.dt is not None:
         stale = "a simulated run, replayed with the intervals its estimator was told"
-    names = {"logged": "the log's velocity columns",
-             "local_polynomial": f"a local polynomial of degree {DEGREE} over +-{HALF_WINDOW} "
-                                 "samples (non-causal)"}
-    return (f"`{log.source}` on {robot.name} (nv = {robot.nv}): {log.t.size} rows"
-            + (f" ({log.skipped_rows} bad rows skipped)" if log.skipped_rows else "")
-            + f", {stale}, {traj.t.size} samples fed to each estimator causally. References: "
-            + "; ".join(f"{k}: {names[k]}" for k in refs) + ". RMS over joints and samples, "
-            "and the 99th percentile of |error| (rad/s).")
+    names = {
+        "logged": "the log's velocity columns",
+        "local_polynomial": f"a local polynomial of degree {DEGREE} over +-{HALF_WINDOW} "
+        "samples (non-causal)",
+    }
+    return (
+        f"`{log.source}` on {robot.name} (nv = {robot.nv}): {log.t.size} rows"
+        + (f" ({log.skipped_rows} bad rows skipped)" if log.skipped_rows else "")
+        + f", {stale}, {traj.t.size} samples fed to each estimator causally. References: "
+        + "; ".join(f"{k}: {names[k]}" for k in refs)
+        + ". RMS over joints and samples, "
+        "and the 99th percentile of |error| (rad/s)."
+    )
 
 
 def checked_knobs(knobs: dict, where: str) -> dict:
@@ -170,20 +199,35 @@ def realism_options(p: argparse.ArgumentParser, several: bool) -> None:
 
     what = "sensors, model error, friction and lossy channels"
     if several:
-        p.add_argument("--realism", nargs="+", choices=PRESET_NAMES, default=["ideal"],
-                       metavar="PRESET", help=f"{what}: one or more of {', '.join(PRESET_NAMES)}")
+        p.add_argument(
+            "--realism",
+            nargs="+",
+            choices=PRESET_NAMES,
+            default=["ideal"],
+            metavar="PRESET",
+            help=f"{what}: one or more of {', '.join(PRESET_NAMES)}",
+        )
     else:
-        p.add_argument("--realism", choices=PRESET_NAMES, metavar="PRESET",
-                       help=f"{what}: {', '.join(PRESET_NAMES)} (default: the scenario's "
-                            "[realism], else ideal)")
-    p.add_argument("--seed", type=seed_type, help="seed of the realism draws (default: the "
-                                              "scenario's, else 0)")
+        p.add_argument(
+            "--realism",
+            choices=PRESET_NAMES,
+            metavar="PRESET",
+            help=f"{what}: {', '.join(PRESET_NAMES)} (default: the scenario's "
+            "[realism], else ideal)",
+        )
+    p.add_argument(
+        "--seed", type=seed_type, help="seed of the realism draws (default: the scenario's, else 0)"
+    )
 
 
 def budget_option(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--budget", type=float, metavar="S",
-                   help="seconds the bounds' search may take (default: no limit; a 30-joint "
-                        "arm takes about 3 s)")
+    p.add_argument(
+        "--budget",
+        type=float,
+        metavar="S",
+        help="seconds the bounds' search may take (default: no limit; a 30-joint "
+        "arm takes about 3 s)",
+    )
 
 
 def seed_type(text: str) -> int:
@@ -199,10 +243,19 @@ def log_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--time", default="t", help="CSV time column (default: t)")
     p.add_argument("--q", default="q*", help="CSV position columns, a glob (default: q*)")
     p.add_argument("--tau", default="tau*", help="CSV torque columns, a glob (default: tau*)")
-    p.add_argument("--velocity", default="dq*",
-                   help="CSV velocity columns, a glob (default: dq*; optional)")
-    p.add_argument("--stale", choices=["drop", "keep"], default="drop",
-                   help="samples repeating the previous position exactly (default: drop)")
+    p.add_argument(
+        "--velocity", default="dq*", help="CSV velocity columns, a glob (default: dq*; optional)"
+    )
+    p.add_argument(
+        "--stale",
+        choices=["drop", "keep"],
+        default="drop",
+        help="samples repeating the previous position exactly (default: drop)",
+    )
     p.add_argument("--skip-bad", action="store_true", help="skip rows with non-finite values")
-    p.add_argument("--side", choices=["master", "slave"], default="master",
-                   help="for a run's NPZ (of 'iiobs run'): whose estimator inputs to take")
+    p.add_argument(
+        "--side",
+        choices=["master", "slave"],
+        default="master",
+        help="for a run's NPZ (of 'iiobs run'): whose estimator inputs to take",
+    )

@@ -1,4 +1,5 @@
-"""iiobs run: delayed teleoperation of a scenario (default: the paper's Section V), its logs, metrics, figures and replay."""
+"""iiobs run: delayed teleoperation of a scenario (default: the paper's Section V), its logs,
+metrics, figures and replay."""
 
 from __future__ import annotations
 
@@ -11,7 +12,16 @@ from ..errors import IiobsError
 from ..estimators.kinds import KINDS
 from ..paths import output_folder
 from ..schema import json_default
-from .common import budget_option, realism_line, realism_options, replay_line, require_positive, robot_options, rounded, scenario_of
+from .common import (
+    budget_option,
+    realism_line,
+    realism_options,
+    replay_line,
+    require_positive,
+    robot_options,
+    rounded,
+    scenario_of,
+)
 
 
 def add_parser(sub) -> None:
@@ -21,14 +31,21 @@ def add_parser(sub) -> None:
     robot_options(p, "joints to lock (instead of the scenario's locked_joints)")
     budget_option(p)
     p.add_argument("--scenario", help="scenario TOML file")
-    p.add_argument("--feedback", choices=[*KINDS, "both"], default="both",
-                   help="velocity for the controllers: an estimator, or 'both' (state feedback "
-                        "and the paper's observer, the default)")
+    p.add_argument(
+        "--feedback",
+        choices=[*KINDS, "both"],
+        default="both",
+        help="velocity for the controllers: an estimator, or 'both' (state feedback "
+        "and the paper's observer, the default)",
+    )
     p.add_argument("--duration", type=float, help="simulated seconds (default: the scenario's)")
     realism_options(p, several=False)
     p.add_argument("--tuned", help="estimator knobs from a tuned.json of 'iiobs tune'")
-    p.add_argument("--replay", action="store_true",
-                   help="also write replay.html, the run in 3D (see 'iiobs replay')")
+    p.add_argument(
+        "--replay",
+        action="store_true",
+        help="also write replay.html, the run in 3D (see 'iiobs replay')",
+    )
     p.add_argument("--out", default="out", help="output folder (default: out/)")
     p.set_defaults(func=run)
 
@@ -44,8 +61,8 @@ def run(args: argparse.Namespace) -> int:
 
         scenario.knobs = tuned_knobs(load_tuned(args.tuned), args.tuned, scenario)
     setup = resolve(scenario, progress=True)
-    from ..teleop.metrics import compare_q1
     from ..outputs.plots import run_figures
+    from ..teleop.metrics import compare_q1
 
     feedbacks = ["state", "observer"] if args.feedback == "both" else [args.feedback]
     runs = {}
@@ -53,8 +70,12 @@ def run(args: argparse.Namespace) -> int:
         runs[fb] = simulate(setup, fb, duration=args.duration, progress=True)
         if runs[fb].interrupted:
             break
-    metrics: dict = {"scenario": scenario.name, "master": setup.master.name,
-                     "slave": setup.slave.name, "nv": setup.master.nv}
+    metrics: dict = {
+        "scenario": scenario.name,
+        "master": setup.master.name,
+        "slave": setup.slave.name,
+        "nv": setup.master.nv,
+    }
     for fb, res in runs.items():
         res.save(out, fb)
         metrics[fb] = res.metrics
@@ -66,8 +87,10 @@ def run(args: argparse.Namespace) -> int:
     (out / "scenario.json").write_text(json.dumps(scenario_data(setup.scenario), indent=1))
     for fb, res in runs.items():
         m = res.metrics
-        line = (f"{fb:>17}: stable={m['stable']} sync_error_max={m['sync_error_max']:.4f} rad "
-                f"contact_time={rounded(m['contact_time'])} s wall={m['wall_s']:.1f} s")
+        line = (
+            f"{fb:>17}: stable={m['stable']} sync_error_max={m['sync_error_max']:.4f} rad "
+            f"contact_time={rounded(m['contact_time'])} s wall={m['wall_s']:.1f} s"
+        )
         if "est_error_max_after_0p5s" in m and m["est_error_max_after_0p5s"] is not None:
             line += f" est_error_max_after_0p5s={m['est_error_max_after_0p5s']:.3g} rad/s"
         print(line)
@@ -76,7 +99,9 @@ def run(args: argparse.Namespace) -> int:
         if "realism" in m:
             print(f"{'':>19}{realism_line(m['realism'])}")
     if "state_vs_observer_q1_rms" in metrics:
-        print(f"state vs observer q_m1 RMS difference: {metrics['state_vs_observer_q1_rms']:.3g} rad")
+        print(
+            f"state vs observer q_m1 RMS difference: {metrics['state_vs_observer_q1_rms']:.3g} rad"
+        )
     print(f"wrote {out}/metrics.json, logs (npz, csv) and {len(figures)} figures")
     if args.replay:
         from ..outputs.replay import write_replay
@@ -88,7 +113,9 @@ def run(args: argparse.Namespace) -> int:
             warnings.warn(f"no replay: {exc}", stacklevel=1)
     stopped = [f"{fb} at {res.interrupted}" for fb, res in runs.items() if res.interrupted]
     if stopped:
-        print(f"iiobs: interrupted ({stopped[0]}): the files hold the series computed so far",
-              file=sys.stderr)
+        print(
+            f"iiobs: interrupted ({stopped[0]}): the files hold the series computed so far",
+            file=sys.stderr,
+        )
         return 130
     return 0 if all(res.diverged is None for res in runs.values()) else 1

@@ -7,7 +7,17 @@ from pathlib import Path
 
 from ..estimators.kinds import KINDS
 from ..paths import output_folder
-from .common import budget_option, knobs_text, log_options, log_setup, log_summary, realism_options, require_positive, scenario_of, write_tuning
+from .common import (
+    budget_option,
+    knobs_text,
+    log_options,
+    log_setup,
+    log_summary,
+    realism_options,
+    require_positive,
+    scenario_of,
+    write_tuning,
+)
 
 
 def add_parser(sub) -> None:
@@ -15,16 +25,24 @@ def add_parser(sub) -> None:
     p.add_argument("source", nargs="?", help="robot for master and slave (default: the paper's)")
     p.add_argument("--slave", help="a different slave robot (same nv)")
     p.add_argument("--scenario", help="scenario TOML file")
-    p.add_argument("--duration", type=float,
-                   help="training run length (s; default and at most 10)")
+    p.add_argument("--duration", type=float, help="training run length (s; default and at most 10)")
     realism_options(p, several=False)
     p.add_argument("--log", help="a log (CSV or NPZ) to tune on instead of a run")
     log_options(p)
     budget_option(p)
-    p.add_argument("--train-until", type=float, help="with --log: tune on t < T, evaluate on "
-                                                     "the rest (default: 70 %% of the log)")
-    p.add_argument("--estimators", nargs="+", choices=list(KINDS), default=list(KINDS),
-                   metavar="NAME", help="which (default: all)")
+    p.add_argument(
+        "--train-until",
+        type=float,
+        help="with --log: tune on t < T, evaluate on the rest (default: 70 %% of the log)",
+    )
+    p.add_argument(
+        "--estimators",
+        nargs="+",
+        choices=list(KINDS),
+        default=list(KINDS),
+        metavar="NAME",
+        help="which (default: all)",
+    )
     p.add_argument("--out", default="out/tune", help="output folder (default: out/tune)")
     p.set_defaults(func=run)
 
@@ -40,19 +58,22 @@ def run(args: argparse.Namespace) -> int:
     require_positive("--duration", args.duration, "seconds")
     scenario = scenario_of(args)
     seed = args.seed if args.seed is not None else scenario.realism.seed
-    found, source = tune_on_run(scenario, names, seed=seed, duration=args.duration,
-                                progress=True)
+    found, source = tune_on_run(scenario, names, seed=seed, duration=args.duration, progress=True)
     doc = tuned_document(found, source)
     seeds = source["seeds"]
-    lines = [f"Tuned on {source['scenario']} ({source['master']} / {source['slave']}), realism "
-             f"{source['realism']}, seed{'s' if len(seeds) > 1 else ''} "
-             f"{', '.join(map(str, seeds))}: each candidate setting a {source['duration']:g} s "
-             "closed-loop run with that estimator per seed, scored by the worst of their RMS "
-             "velocity errors of the master's estimate over joints after 0.5 s.", "",
-             "| estimator | knobs | worst training RMS (rad/s) | evaluations |",
-             "|---|---|---|---|"]
-    lines += [f"| {n} | {knobs_text(t.knobs)} | {t.rms:.4g} | {t.evaluations} |"
-              for n, t in found.items()]
+    lines = [
+        f"Tuned on {source['scenario']} ({source['master']} / {source['slave']}), realism "
+        f"{source['realism']}, seed{'s' if len(seeds) > 1 else ''} "
+        f"{', '.join(map(str, seeds))}: each candidate setting a {source['duration']:g} s "
+        "closed-loop run with that estimator per seed, scored by the worst of their RMS "
+        "velocity errors of the master's estimate over joints after 0.5 s.",
+        "",
+        "| estimator | knobs | worst training RMS (rad/s) | evaluations |",
+        "|---|---|---|---|",
+    ]
+    lines += [
+        f"| {n} | {knobs_text(t.knobs)} | {t.rms:.4g} | {t.evaluations} |" for n, t in found.items()
+    ]
     skipped = [n for n in names if n not in tunable(names)]
     if skipped:
         lines += ["", f"No knobs to tune: {', '.join(skipped)}."]
@@ -66,15 +87,21 @@ def tune_log(args: argparse.Namespace, out: Path, names) -> int:
     train_until = args.train_until
     if train_until is None:
         train_until = float(traj.t[0] + 0.7 * (traj.t[-1] - traj.t[0]))
-    rows, doc = tune_on_log(traj, robot, [n for n in names if n != "state"], train_until,
-                            observer, refs)
-    lines = [log_summary(log, robot, traj, n_stale, args, refs) + f" Tuned on t < "
-             f"{train_until:g} s against {next(iter(refs))}, evaluated on t >= {train_until:g} s.",
-             "", "| estimator | knobs | reference | training RMS | RMS | p99 |",
-             "|---|---|---|---|---|---|"]
+    rows, doc = tune_on_log(
+        traj, robot, [n for n in names if n != "state"], train_until, observer, refs
+    )
+    lines = [
+        log_summary(log, robot, traj, n_stale, args, refs) + f" Tuned on t < "
+        f"{train_until:g} s against {next(iter(refs))}, evaluated on t >= {train_until:g} s.",
+        "",
+        "| estimator | knobs | reference | training RMS | RMS | p99 |",
+        "|---|---|---|---|---|---|",
+    ]
     for r in rows:
         train = "" if r["train_rms"] is None else f"{r['train_rms']:.4g}"
-        lines.append(f"| {r['estimator']} | {knobs_text(r['knobs'])} | {r['reference']} | {train} | "
-                     f"{r['rms']:.4g} | {r['p99']:.4g} |")
+        lines.append(
+            f"| {r['estimator']} | {knobs_text(r['knobs'])} | {r['reference']} | {train} | "
+            f"{r['rms']:.4g} | {r['p99']:.4g} |"
+        )
     doc["evaluation"] = rows
     return write_tuning(out, doc, lines)

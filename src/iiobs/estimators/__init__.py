@@ -11,11 +11,20 @@ from typing import TYPE_CHECKING
 from .kinds import ESTIMATORS, KINDS, EstimatorKind, Knob, check_knobs, kind
 
 _EXPORTS = {
-    "AugmentedIIObserver": ".observer", "BUILTIN": ".registry", "FiniteDifference": ".differences",
-    "FrictionCompensated": ".base", "KinematicKalman": ".kalman",
-    "LevantDifferentiator": ".levant", "ModelKalman": ".kalman", "NativeEstimator": ".base",
-    "TrueVelocity": ".base", "VelocityEstimator": ".base", "build": ".registry",
-    "builtin": ".registry", "check_dt": ".base", "check_vector": ".base",
+    "AugmentedIIObserver": ".observer",
+    "BUILTIN": ".registry",
+    "FiniteDifference": ".differences",
+    "FrictionCompensated": ".base",
+    "KinematicKalman": ".kalman",
+    "LevantDifferentiator": ".levant",
+    "ModelKalman": ".kalman",
+    "NativeEstimator": ".base",
+    "TrueVelocity": ".base",
+    "VelocityEstimator": ".base",
+    "build": ".registry",
+    "builtin": ".registry",
+    "check_dt": ".base",
+    "check_vector": ".base",
 }
 
 
@@ -28,16 +37,39 @@ def __getattr__(name: str):
 
 
 if TYPE_CHECKING:
-    from .base import (FrictionCompensated, NativeEstimator, TrueVelocity, VelocityEstimator,
-                       check_dt, check_vector)
+    from .base import (
+        FrictionCompensated,
+        NativeEstimator,
+        TrueVelocity,
+        VelocityEstimator,
+        check_dt,
+        check_vector,
+    )
     from .differences import FiniteDifference
     from .kalman import KinematicKalman, ModelKalman
     from .levant import LevantDifferentiator
     from .observer import AugmentedIIObserver
     from .registry import BUILTIN, build, builtin
 
-__all__ = ["BUILTIN", "ESTIMATORS", "KINDS", "AugmentedIIObserver", "EstimatorKind",
-           "FiniteDifference", "FrictionCompensated", "KinematicKalman", "Knob",
-           "LevantDifferentiator", "ModelKalman", "NativeEstimator", "TrueVelocity",
-           "VelocityEstimator", "build", "builtin", "check_dt", "check_knobs", "check_vector",
-           "kind"]
+__all__ = [
+    "BUILTIN",
+    "ESTIMATORS",
+    "KINDS",
+    "AugmentedIIObserver",
+    "EstimatorKind",
+    "FiniteDifference",
+    "FrictionCompensated",
+    "KinematicKalman",
+    "Knob",
+    "LevantDifferentiator",
+    "ModelKalman",
+    "NativeEstimator",
+    "TrueVelocity",
+    "VelocityEstimator",
+    "build",
+    "builtin",
+    "check_dt",
+    "check_knobs",
+    "check_vector",
+    "kind",
+]

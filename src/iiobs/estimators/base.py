@@ -59,8 +59,9 @@ def check_dt(dt: float) -> float:
 
 def positive(who: str, name: str, value) -> float:
     """``value`` as a float > 0, or a ConfigError naming it."""
-    if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value)
-                                       and value > 0):
+    if isinstance(value, bool) or not (
+        isinstance(value, (int, float)) and math.isfinite(value) and value > 0
+    ):
         raise ConfigError(f"{who}: {name} must be a number > 0, got {value!r}")
     return float(value)
 
@@ -76,7 +77,7 @@ class NativeEstimator:
         self.nv = int(nv)
         self._robot = robot
         self._model = None if robot is None else OwnHandle(robot.model)
-        self.native = Native(self.kind, self.nv, 0 if robot is None else self._model.value)
+        self.native = Native(self.kind, self.nv, 0 if self._model is None else self._model.value)
         self._lib = self.native.lib
         self._xh = self.native.view("xh")
         self._xh_view = self._xh.view()
@@ -99,8 +100,9 @@ class NativeEstimator:
             self._lib.estimator_model(self.native.ptr, self._model.value)
         y0 = np.ascontiguousarray(check_vector("y0", y0, self.nv))
         xh0 = None if xh0 is None else np.ascontiguousarray(check_vector("xh0", xh0, self.nv))
-        code = self._lib.estimator_reset(self.native.ptr, y0.ctypes.data,
-                                         None if xh0 is None else xh0.ctypes.data)
+        code = self._lib.estimator_reset(
+            self.native.ptr, y0.ctypes.data, None if xh0 is None else xh0.ctypes.data
+        )
         if code:
             self._fail(code, y0, None, None)
 
@@ -108,16 +110,24 @@ class NativeEstimator:
         """Advance one sample: ``y`` measured at the new time (rad), ``u`` the total torque
         held over the interval (N m), ``dt`` (s). Returns the new estimate xh (rad/s)."""
         shape = self._shape
-        if (getattr(y, "shape", None) != shape or getattr(u, "shape", None) != shape
-                or (x_true is not None and getattr(x_true, "shape", None) != shape)):
+        if (
+            getattr(y, "shape", None) != shape
+            or getattr(u, "shape", None) != shape
+            or (x_true is not None and getattr(x_true, "shape", None) != shape)
+        ):
             y, u = check_vector("y", y, self.nv), check_vector("u", u, self.nv)
             x_true = None if x_true is None else check_vector("x_true", x_true, self.nv)
         self._y_in[:] = y
         self._u_in[:] = u
         if x_true is not None:
             self._x_in[:] = x_true
-        code = self._lib.estimator_step(self.native.ptr, self._y_ptr, self._u_ptr, float(dt),
-                                        None if x_true is None else self._x_ptr)
+        code = self._lib.estimator_step(
+            self.native.ptr,
+            self._y_ptr,
+            self._u_ptr,
+            float(dt),
+            None if x_true is None else self._x_ptr,
+        )
         if code:
             self._fail(code, y, u, dt)
         return self._xh_view
@@ -129,13 +139,21 @@ class NativeEstimator:
         y, u, dt = (np.ascontiguousarray(a, dtype=float) for a in (y, u, dt))
         out = np.empty_like(y)
         code = ctypes.c_int()
-        self._lib.estimator_replay(self.native.ptr, y.shape[0], y.ctypes.data, u.ctypes.data,
-                                   dt.ctypes.data, out.ctypes.data, code)
+        self._lib.estimator_replay(
+            self.native.ptr,
+            y.shape[0],
+            y.ctypes.data,
+            u.ctypes.data,
+            dt.ctypes.data,
+            out.ctypes.data,
+            code,
+        )
         return out
 
     def failure_message(self, code: int, y, dt) -> str:
         if code == MODEL_NOT_FINITE:
-            return f"{self.name}: the model's acceleration is not finite at y = {np.asarray(y).tolist()}"
+            at = np.asarray(y).tolist()
+            return f"{self.name}: the model's acceleration is not finite at y = {at}"
         return f"{self.name}: the estimate overflows this step (dt = {dt})"
 
     def _fail(self, code: int, y, u, dt) -> None:
@@ -148,8 +166,11 @@ class NativeEstimator:
         if code == NEEDS_TRUTH:
             raise ConfigError("state feedback needs the true velocity: pass x_true")
         joint = int(self.native.get("failed_joint"))
-        raise DivergedError(self.failure_message(code, y, dt),
-                            joint=None if joint < 0 else joint, quantity=self.name)
+        raise DivergedError(
+            self.failure_message(code, y, dt),
+            joint=None if joint < 0 else joint,
+            quantity=self.name,
+        )
 
 
 class TrueVelocity(NativeEstimator):
@@ -167,16 +188,18 @@ class FrictionCompensated:
 
     def __init__(self, inner: NativeEstimator, friction=None, offset=None) -> None:
         if not isinstance(inner, NativeEstimator):
-            raise ConfigError(f"friction compensation wraps a built-in estimator, not "
-                              f"{type(inner).__name__}")
+            raise ConfigError(
+                f"friction compensation wraps a built-in estimator, not {type(inner).__name__}"
+            )
         if friction is not None and friction.nv != inner.nv:
             raise ConfigError(f"friction model has {friction.nv} joints, the estimator {inner.nv}")
         self.inner, self.friction = inner, friction
         self.offset = None if offset is None else check_vector("torque offset", offset, inner.nv)
         self.name, self.nv = inner.name, inner.nv
         native = inner.native
-        native.lib.estimator_compensate(native.ptr, None if friction is None
-                                        else friction.native.ptr)
+        native.lib.estimator_compensate(
+            native.ptr, None if friction is None else friction.native.ptr
+        )
         native.set(offset=[] if self.offset is None else self.offset)
         self.native = native
 

@@ -11,8 +11,10 @@ from .base import NativeEstimator
 def check_cutoff(cutoff_hz: float, rate_hz: float, who: str) -> None:
     """A digital low-pass needs 0 < cutoff < Nyquist (rate / 2)."""
     if not cutoff_hz < rate_hz / 2:
-        raise ConfigError(f"{who}: cutoff {cutoff_hz:g} Hz is at or above the Nyquist frequency "
-                          f"{rate_hz / 2:g} Hz of a {rate_hz:g} Hz sample rate")
+        raise ConfigError(
+            f"{who}: cutoff {cutoff_hz:g} Hz is at or above the Nyquist frequency "
+            f"{rate_hz / 2:g} Hz of a {rate_hz:g} Hz sample rate"
+        )
 
 
 class FiniteDifference(NativeEstimator):
@@ -26,11 +28,13 @@ class FiniteDifference(NativeEstimator):
     as if regular.
     """
 
-    def __init__(self, nv: int, cutoff_hz: float | None = 50.0, order: int = 1,
-                 rate_hz: float | None = None) -> None:
+    def __init__(
+        self, nv: int, cutoff_hz: float | None = 50.0, order: int = 1, rate_hz: float | None = None
+    ) -> None:
         if cutoff_hz is not None and not (cutoff_hz > 0 and math.isfinite(cutoff_hz)):
-            raise ConfigError(f"finite difference: cutoff_hz must be positive (or None), got "
-                              f"{cutoff_hz!r}")
+            raise ConfigError(
+                f"finite difference: cutoff_hz must be positive (or None), got {cutoff_hz!r}"
+            )
         if order not in (1, 2):
             raise ConfigError(f"finite difference: order must be 1 or 2, got {order!r}")
         if order == 2 and cutoff_hz is None:
@@ -44,13 +48,15 @@ class FiniteDifference(NativeEstimator):
         self.kind = "finite_difference" if order == 1 else "butterworth"
         super().__init__(nv)
         self.cutoff_hz, self.order, self.rate_hz = cutoff_hz, order, rate_hz
-        self.native.set(cutoff_hz=math.nan if cutoff_hz is None else cutoff_hz,
-                         rate_hz=math.nan if rate_hz is None else rate_hz)
+        self.native.set(
+            cutoff_hz=math.nan if cutoff_hz is None else cutoff_hz,
+            rate_hz=math.nan if rate_hz is None else rate_hz,
+        )
 
     def failure_message(self, code: int, y, dt) -> str:
         return f"finite difference: cannot design its filter for dt = {dt}"
 
     def _fail(self, code: int, y, u, dt) -> None:
-        if self.order == 2 and dt is not None and dt > 0:
+        if self.order == 2 and self.cutoff_hz is not None and dt is not None and dt > 0:
             check_cutoff(self.cutoff_hz, 1.0 / dt, "finite difference")
         super()._fail(code, y, u, dt)

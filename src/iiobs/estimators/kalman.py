@@ -25,8 +25,9 @@ class KinematicKalman(NativeEstimator):
     name = kind = "kinematic_kalman"
     who = "kinematic Kalman filter"
 
-    def __init__(self, nv: int, position_noise: float, process_noise: float,
-                 robot: Robot | None = None) -> None:
+    def __init__(
+        self, nv: int, position_noise: float, process_noise: float, robot: Robot | None = None
+    ) -> None:
         self.position_noise = positive(self.who, "position_noise (rad)", position_noise)
         self.process_noise = positive(self.who, "process_noise", process_noise)
         super().__init__(nv, robot)

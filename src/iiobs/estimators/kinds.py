@@ -35,23 +35,44 @@ _CUTOFF = Knob("cutoff_hz", 50.0, 1.0, 450.0, "Hz")
 _POSITION_NOISE = Knob("position_noise", 1e-5, 1e-8, 1.0, "rad")
 _JERK = Knob("process_noise", 1e4, 1e-4, 1e14, "rad^2/s^5")
 
-KINDS: dict[str, EstimatorKind] = {k.name: k for k in (
-    EstimatorKind("state", "true velocity (state feedback, a simulation baseline)"),
-    EstimatorKind("observer", "the paper's observer (Eq. 3) as designed", (), True, True),
-    EstimatorKind("observer_dob", "the observer with kx as a bandwidth and a torque "
-                  "disturbance estimate (beyond the paper)",
-                  (Knob("bandwidth_hz", 50.0, 1.0, 450.0, "Hz"),
-                   Knob("disturbance_hz", 2.0, 0.05, 50.0, "Hz")), True, True),
-    EstimatorKind("finite_difference", "backward difference + first-order low-pass", (_CUTOFF,)),
-    EstimatorKind("finite_difference_bw2", "backward difference + 2nd-order Butterworth",
-                  (_CUTOFF,)),
-    EstimatorKind("levant", "Levant's robust exact differentiator, implicit",
-                  (Knob("lipschitz", 10.0, 1e-2, 1e4, "rad/s^2"),)),
-    EstimatorKind("kinematic_kalman", "constant-acceleration Kalman filter",
-                  (_POSITION_NOISE, _JERK)),
-    EstimatorKind("model_kalman", "the kinematic Kalman filter with the model's acceleration "
-                  "as input", (_POSITION_NOISE, _JERK), True),
-)}
+KINDS: dict[str, EstimatorKind] = {
+    k.name: k
+    for k in (
+        EstimatorKind("state", "true velocity (state feedback, a simulation baseline)"),
+        EstimatorKind("observer", "the paper's observer (Eq. 3) as designed", (), True, True),
+        EstimatorKind(
+            "observer_dob",
+            "the observer with kx as a bandwidth and a torque "
+            "disturbance estimate (beyond the paper)",
+            (
+                Knob("bandwidth_hz", 50.0, 1.0, 450.0, "Hz"),
+                Knob("disturbance_hz", 2.0, 0.05, 50.0, "Hz"),
+            ),
+            True,
+            True,
+        ),
+        EstimatorKind(
+            "finite_difference", "backward difference + first-order low-pass", (_CUTOFF,)
+        ),
+        EstimatorKind(
+            "finite_difference_bw2", "backward difference + 2nd-order Butterworth", (_CUTOFF,)
+        ),
+        EstimatorKind(
+            "levant",
+            "Levant's robust exact differentiator, implicit",
+            (Knob("lipschitz", 10.0, 1e-2, 1e4, "rad/s^2"),),
+        ),
+        EstimatorKind(
+            "kinematic_kalman", "constant-acceleration Kalman filter", (_POSITION_NOISE, _JERK)
+        ),
+        EstimatorKind(
+            "model_kalman",
+            "the kinematic Kalman filter with the model's acceleration as input",
+            (_POSITION_NOISE, _JERK),
+            True,
+        ),
+    )
+}
 
 #: Estimators that estimate (every kind but state feedback).
 ESTIMATORS = tuple(k for k in KINDS if k != "state")
@@ -75,9 +96,12 @@ def check_knobs(name: str, knobs: dict, where: str = "") -> dict[str, float]:
     out = {}
     for kn in k.knobs:
         value = knobs.get(kn.name, kn.default)
-        if isinstance(value, bool) or not (isinstance(value, (int, float))
-                                           and math.isfinite(value) and value > 0):
-            raise ConfigError(f"{where}estimator {name}: {kn.name} must be a number > 0 "
-                             f"({kn.unit}), got {value!r}")
+        if isinstance(value, bool) or not (
+            isinstance(value, (int, float)) and math.isfinite(value) and value > 0
+        ):
+            raise ConfigError(
+                f"{where}estimator {name}: {kn.name} must be a number > 0 "
+                f"({kn.unit}), got {value!r}"
+            )
         out[kn.name] = float(value)
     return out

@@ -30,8 +30,9 @@ class LevantDifferentiator(NativeEstimator):
 
     name = kind = "levant"
 
-    def __init__(self, nv: int, lipschitz: float = 10.0, lam0: float = 1.1,
-                 lam1: float = 1.5) -> None:
+    def __init__(
+        self, nv: int, lipschitz: float = 10.0, lam0: float = 1.1, lam1: float = 1.5
+    ) -> None:
         who = "levant differentiator"
         self.lipschitz = positive(who, "lipschitz", lipschitz)
         self.lam0, self.lam1 = positive(who, "lam0", lam0), positive(who, "lam1", lam1)

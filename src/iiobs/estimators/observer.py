@@ -30,8 +30,8 @@ import math
 
 import numpy as np
 
-from ..model.bounds import Bounds
 from ..errors import ConfigError
+from ..model.bounds import Bounds
 from ..model.robot import Robot
 from .base import MODEL_NOT_FINITE, NativeEstimator, check_vector
 
@@ -92,10 +92,16 @@ class AugmentedIIObserver(NativeEstimator):
             "alpha": (alpha, alpha > 1, "> 1 (paper Eq. 6)"),
             "k": (k, k > 0, "> 0"),
             "kx_max": (kx_max, kx_max is None or kx_max > 0, "> 0 or None"),
-            "bandwidth_hz": (bandwidth_hz, bandwidth_hz is None or bandwidth_hz > 0,
-                             "> 0 (Hz) or None"),
-            "disturbance_hz": (disturbance_hz, disturbance_hz is None or disturbance_hz > 0,
-                               "> 0 (Hz) or None"),
+            "bandwidth_hz": (
+                bandwidth_hz,
+                bandwidth_hz is None or bandwidth_hz > 0,
+                "> 0 (Hz) or None",
+            ),
+            "disturbance_hz": (
+                disturbance_hz,
+                disturbance_hz is None or disturbance_hz > 0,
+                "> 0 (Hz) or None",
+            ),
         }
         for name, (value, ok, rule) in checks.items():
             if not ok or (value is not None and not math.isfinite(value)):
@@ -109,9 +115,18 @@ class AugmentedIIObserver(NativeEstimator):
         self.bounds = bounds
         self.cr, self.kr, self.eps, self.alpha, self.k = cr, kr, eps, alpha, k
         self.kx_max, self.bandwidth_hz, self.disturbance_hz = kx_max, bandwidth_hz, disturbance_hz
-        self.native.set(lam1=bounds.lam1, lam2=bounds.lam2, c=bounds.c, cr=cr, kr=kr, eps=eps,
-                         alpha=alpha, k=k, kx_max=math.inf if kx_max is None else kx_max,
-                         wd=0.0 if disturbance_hz is None else 2 * math.pi * disturbance_hz)
+        self.native.set(
+            lam1=bounds.lam1,
+            lam2=bounds.lam2,
+            c=bounds.c,
+            cr=cr,
+            kr=kr,
+            eps=eps,
+            alpha=alpha,
+            k=k,
+            kx_max=math.inf if kx_max is None else kx_max,
+            wd=0.0 if disturbance_hz is None else 2 * math.pi * disturbance_hz,
+        )
         #: The n + 2 observer states, stored as (xh, r, sh); see the module docstring.
         self._z = self.native.view("z")
         self._y = self.native.view("y")
@@ -157,8 +172,9 @@ class AugmentedIIObserver(NativeEstimator):
     def gains(self, r: float, sh: float, sigma: float) -> tuple[float, float]:
         """(kx(r, sh), k_sigma(sigma, r, kx)) of Eq. 3 (1/s), kx capped at kx_max."""
         out = np.zeros(2)
-        self._lib.observer_gains(self.native.ptr, float(r), float(sh), float(sigma),
-                                 out.ctypes.data)
+        self._lib.observer_gains(
+            self.native.ptr, float(r), float(sh), float(sigma), out.ctypes.data
+        )
         return float(out[0]), float(out[1])
 
     @property
@@ -190,20 +206,26 @@ class AugmentedIIObserver(NativeEstimator):
         n = self.nv
         y = np.ascontiguousarray(check_vector("y", y, n))
         u = np.ascontiguousarray(check_vector("u", u, n))
-        s = np.ascontiguousarray(self.state if state is None
-                                 else check_vector("state", state, n + 2))
+        s = np.ascontiguousarray(
+            self.state if state is None else check_vector("state", state, n + 2)
+        )
         out = np.empty(n + 2)
-        self._lib.observer_derivative(self.native.ptr, y.ctypes.data, u.ctypes.data,
-                                      s.ctypes.data, out.ctypes.data)
+        self._lib.observer_derivative(
+            self.native.ptr, y.ctypes.data, u.ctypes.data, s.ctypes.data, out.ctypes.data
+        )
         return out
 
     def failure_message(self, code: int, y, dt) -> str:
         n = self.nv
         if code == MODEL_NOT_FINITE:
-            return (f"observer: f = M^-1(-C xh - g + u) is not finite at y = "
-                    f"{self._y.tolist()}, xh = {self._z[:n].tolist()}")
-        return (f"observer diverged: r or sigma_hat overflows this step (r = {self.r:.3g}, "
-                f"sigma_hat = {self.sigma_hat:.3g}, kx = {self.kx:.3g}, dt = {dt})")
+            return (
+                f"observer: f = M^-1(-C xh - g + u) is not finite at y = "
+                f"{self._y.tolist()}, xh = {self._z[:n].tolist()}"
+            )
+        return (
+            f"observer diverged: r or sigma_hat overflows this step (r = {self.r:.3g}, "
+            f"sigma_hat = {self.sigma_hat:.3g}, kx = {self.kx:.3g}, dt = {dt})"
+        )
 
     # ---- analysis ----------------------------------------------------------------------
     def estimation_error(self, x_true) -> np.ndarray:
@@ -218,6 +240,7 @@ class AugmentedIIObserver(NativeEstimator):
         M = self.robot.mass_matrix(self._y) if mass_matrix is None else mass_matrix
         M = np.asfortranarray(M, dtype=float)
         out = np.zeros(5)
-        self._lib.estimator_observer_log(self.native.ptr, v.ctypes.data, M.ctypes.data,
-                                         out.ctypes.data)
+        self._lib.estimator_observer_log(
+            self.native.ptr, v.ctypes.data, M.ctypes.data, out.ctypes.data
+        )
         return float(out[4])

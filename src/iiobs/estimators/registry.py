@@ -13,8 +13,14 @@ from .observer import AugmentedIIObserver
 
 #: The built-in classes, which the engine runs itself (exactly these: a subclass may step
 #: differently, so it runs as Python).
-BUILTIN = (AugmentedIIObserver, FiniteDifference, KinematicKalman, LevantDifferentiator,
-           ModelKalman, TrueVelocity)
+BUILTIN = (
+    AugmentedIIObserver,
+    FiniteDifference,
+    KinematicKalman,
+    LevantDifferentiator,
+    ModelKalman,
+    TrueVelocity,
+)
 
 
 def builtin(estimator) -> NativeEstimator | FrictionCompensated | None:
@@ -24,8 +30,15 @@ def builtin(estimator) -> NativeEstimator | FrictionCompensated | None:
     return estimator if type(inner) in BUILTIN else None
 
 
-def build(name: str, robot: Robot, knobs: dict | None = None, observer: dict | None = None,
-          rate_hz: float | None = None, friction=None, offset=None) -> VelocityEstimator:
+def build(
+    name: str,
+    robot: Robot,
+    knobs: dict | None = None,
+    observer: dict | None = None,
+    rate_hz: float | None = None,
+    friction=None,
+    offset=None,
+) -> VelocityEstimator:
     """Estimator ``name`` for ``robot``. ``observer``: AugmentedIIObserver's bounds and
     parameters (used by the observer kinds only); ``rate_hz``: the nominal sample rate (the
     Butterworth filter's design rate); ``friction`` (a FrictionModel) and ``offset`` (N m):
@@ -37,8 +50,9 @@ def build(name: str, robot: Robot, knobs: dict | None = None, observer: dict | N
     return est
 
 
-def _build(name: str, robot: Robot, k: dict, observer: dict | None,
-           rate_hz: float | None) -> VelocityEstimator:
+def _build(
+    name: str, robot: Robot, k: dict, observer: dict | None, rate_hz: float | None
+) -> NativeEstimator:
     n = robot.nv
     if name == "state":
         return TrueVelocity(n)

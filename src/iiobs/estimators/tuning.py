@@ -12,8 +12,8 @@ from the best point (Brent for one knob, Nelder-Mead for two), in log10 space.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -29,8 +29,9 @@ def replay(estimator: VelocityEstimator, traj: Trajectory) -> np.ndarray:
     """The estimates (N x nv) of ``estimator`` run causally over ``traj``; a missing sample
     repeats the previous estimate. A built-in estimator replays in the engine (rows from a
     failed step on are NaN); a class of your own, step by step."""
-    if builtin(estimator) is not None:
-        return estimator.replay(traj.y, traj.u, traj.dt)
+    native = builtin(estimator)
+    if native is not None:
+        return native.replay(traj.y, traj.u, traj.dt)
     out = np.zeros_like(traj.reference)
     estimator.reset(traj.y[0])
     xh = np.zeros(traj.y.shape[1])
@@ -49,8 +50,13 @@ class Tuned:
     evaluations: int
 
 
-def search(name: str, costs: Callable[[list[dict]], list[float]], rate_hz: float,
-           grid: int = 13, refine: int = 40) -> Tuned:
+def search(
+    name: str,
+    costs: Callable[[list[dict]], list[float]],
+    rate_hz: float,
+    grid: int = 13,
+    refine: int = 40,
+) -> Tuned:
     """The knobs of estimator ``name`` minimising the cost: ``costs(candidates)`` scores a list
     of settings at once (so that the grid's can run together). A log-spaced grid over each
     knob's range (``grid`` points for one knob, ``grid // 2 + 1`` per axis for two), then a
@@ -71,7 +77,7 @@ def search(name: str, costs: Callable[[list[dict]], list[float]], rate_hz: float
         if not todo:
             return
         try:
-            found = costs([{kn.name: 10.0 ** x for kn, x in zip(k.knobs, key)} for key in todo])
+            found = costs([{kn.name: 10.0**x for kn, x in zip(k.knobs, key)} for key in todo])
         except IiobsError:
             found = [math.inf] * len(todo)
         cache.update(zip(todo, map(float, found)))
@@ -92,20 +98,37 @@ def search(name: str, costs: Callable[[list[dict]], list[float]], rate_hz: float
     if len(ranges) == 1:
         step = grids[0][1] - grids[0][0]
         lo, hi = max(ranges[0][0], best[0] - step), min(ranges[0][1], best[0] + step)
-        res = optimize.minimize_scalar(lambda x: at([x]), bounds=(lo, hi), method="bounded",
-                                       options={"xatol": 0.01, "maxiter": refine})
+        res = optimize.minimize_scalar(
+            lambda x: at([x]),
+            bounds=(lo, hi),
+            method="bounded",
+            options={"xatol": 0.01, "maxiter": refine},
+        )
         candidates = [best, np.array([res.x])]
     else:
-        res = optimize.minimize(at, best, method="Nelder-Mead", bounds=ranges,
-                                options={"xatol": 0.02, "fatol": 0.0, "maxfev": refine})
+        res = optimize.minimize(
+            at,
+            best,
+            method="Nelder-Mead",
+            bounds=ranges,
+            options={"xatol": 0.02, "fatol": 0.0, "maxfev": refine},
+        )
         candidates = [best, res.x]
     top = min(candidates, key=at)
-    return Tuned(name, {kn.name: float(10.0 ** x) for kn, x in zip(k.knobs, top)}, at(top),
-                 len(cache))
+    return Tuned(
+        name, {kn.name: float(10.0**x) for kn, x in zip(k.knobs, top)}, at(top), len(cache)
+    )
 
 
-def tune(name: str, robot: Robot, traj: Trajectory, observer: dict | None = None,
-         settle: float = 0.5, friction=None, offset=None) -> Tuned:
+def tune(
+    name: str,
+    robot: Robot,
+    traj: Trajectory,
+    observer: dict | None = None,
+    settle: float = 0.5,
+    friction=None,
+    offset=None,
+) -> Tuned:
     """The knobs of estimator ``name`` that minimise its RMS velocity error replayed on
     ``traj`` (open loop). ``observer``, ``friction``, ``offset``: as for
     :func:`~iiobs.estimators.build`."""
@@ -113,12 +136,11 @@ def tune(name: str, robot: Robot, traj: Trajectory, observer: dict | None = None
 
     def cost(knobs):
         try:
-            est = build(name, robot, knobs, observer, rate_hz=rate, friction=friction,
-                        offset=offset)
+            est = build(
+                name, robot, knobs, observer, rate_hz=rate, friction=friction, offset=offset
+            )
         except IiobsError:
             return math.inf
         return errors(replay(est, traj), traj.reference, mask)["rms"]
 
     return search(name, lambda candidates: [cost(k) for k in candidates], rate)
-
-

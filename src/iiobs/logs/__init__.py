@@ -4,5 +4,12 @@ sees in one, with the errors and the reference derivative that score an estimate
 from .reading import LogData, check_width, load_log
 from .trajectory import Trajectory, errors, local_polynomial_derivative, settled
 
-__all__ = ["LogData", "Trajectory", "check_width", "errors", "load_log",
-           "local_polynomial_derivative", "settled"]
+__all__ = [
+    "LogData",
+    "Trajectory",
+    "check_width",
+    "errors",
+    "load_log",
+    "local_polynomial_derivative",
+    "settled",
+]

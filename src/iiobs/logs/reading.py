@@ -41,24 +41,28 @@ def _columns(header: list[str], pattern: str, option: str, path: Path, required:
     names = [h for h in header if fnmatch.fnmatchcase(h, pattern)]
     if not names:
         if required:
-            raise LogError(f"{path}: no column matches {option} '{pattern}' (columns: "
-                             f"{', '.join(header)})")
+            raise LogError(
+                f"{path}: no column matches {option} '{pattern}' (columns: {', '.join(header)})"
+            )
         return []
     return [header.index(n) for n in sorted(names, key=_natural)]
 
 
-def _read_csv(path: Path, time: str, q: str, tau: str, velocity: str,
-              skip_bad: bool) -> tuple[dict, int]:
+def _read_csv(
+    path: Path, time: str, q: str, tau: str, velocity: str, skip_bad: bool
+) -> tuple[dict, int]:
     with path.open(newline="") as fh:
         rows = list(csv.reader(fh))
     rows = [r for r in rows if r and not r[0].lstrip().startswith("#")]
     if not rows:
         raise LogError(f"{path}: empty file")
     header = [h.strip() for h in rows[0]]
-    cols = {"t": _columns(header, time, "--time", path, True),
-            "q": _columns(header, q, "--q", path, True),
-            "tau": _columns(header, tau, "--tau", path, True),
-            "dq": _columns(header, velocity, "--velocity", path, False)}
+    cols = {
+        "t": _columns(header, time, "--time", path, True),
+        "q": _columns(header, q, "--q", path, True),
+        "tau": _columns(header, tau, "--tau", path, True),
+        "dq": _columns(header, velocity, "--velocity", path, False),
+    }
     if len(cols["t"]) != 1:
         raise LogError(f"{path}: --time '{time}' matches {len(cols['t'])} columns, needs one")
     used = sorted({i for c in cols.values() for i in c})
@@ -75,8 +79,10 @@ def _read_csv(path: Path, time: str, q: str, tau: str, velocity: str,
             if skip_bad:
                 skipped += 1
                 continue
-            raise LogError(f"{path}: row {line} has a value that is not a finite number "
-                             "(--skip-bad skips such rows)")
+            raise LogError(
+                f"{path}: row {line} has a value that is not a finite number "
+                "(--skip-bad skips such rows)"
+            )
         values.append(numbers)
     if not values:
         raise LogError(f"{path}: no data rows")
@@ -95,11 +101,13 @@ def _read_npz(path: Path, skip_bad: bool, side: str) -> tuple[dict, int]:
         with np.load(path) as npz:
             if "y_master" in npz.files:  # a run of iiobs
                 data = {"t": np.asarray(npz["t"], float)}
-                data.update({k: np.asarray(npz[v.format(side=side)], float)
-                             for k, v in RUN_ARRAYS.items()})
+                data.update(
+                    {k: np.asarray(npz[v.format(side=side)], float) for k, v in RUN_ARRAYS.items()}
+                )
             else:
-                data = {k: np.asarray(npz[k], float) for k in npz.files
-                        if k in ("t", "q", "tau", "dq")}
+                data = {
+                    k: np.asarray(npz[k], float) for k in npz.files if k in ("t", "q", "tau", "dq")
+                }
     except (OSError, ValueError, KeyError) as exc:
         raise LogError(f"{path}: not an NPZ log ({exc})") from None
     for key in ("t", "q", "tau"):
@@ -110,19 +118,32 @@ def _read_npz(path: Path, skip_bad: bool, side: str) -> tuple[dict, int]:
         raise LogError(f"{path}: 't' must be a non-empty 1-D array")
     for key in ("q", "tau", "dq"):
         if key in data and (data[key].ndim != 2 or data[key].shape[0] != n):
-            raise LogError(f"{path}: '{key}' must be {n} rows (one per time stamp), got shape "
-                             f"{data[key].shape}")
-    finite = np.all([np.all(np.isfinite(v.reshape(n, -1)), axis=1) for k, v in data.items()
-                     if k != "dt"], axis=0)
+            raise LogError(
+                f"{path}: '{key}' must be {n} rows (one per time stamp), got shape "
+                f"{data[key].shape}"
+            )
+    finite = np.all(
+        [np.all(np.isfinite(v.reshape(n, -1)), axis=1) for k, v in data.items() if k != "dt"],
+        axis=0,
+    )
     skipped = int((~finite).sum())
     if skipped and not skip_bad:
-        raise LogError(f"{path}: row {int(np.flatnonzero(~finite)[0])} has a value that is "
-                         "not finite (--skip-bad skips such rows)")
+        raise LogError(
+            f"{path}: row {int(np.flatnonzero(~finite)[0])} has a value that is "
+            "not finite (--skip-bad skips such rows)"
+        )
     return {k: v[finite] for k, v in data.items()}, skipped
 
 
-def load_log(path: str | Path, time: str = "t", q: str = "q*", tau: str = "tau*",
-             velocity: str = "dq*", skip_bad: bool = False, side: str = "master") -> LogData:
+def load_log(
+    path: str | Path,
+    time: str = "t",
+    q: str = "q*",
+    tau: str = "tau*",
+    velocity: str = "dq*",
+    skip_bad: bool = False,
+    side: str = "master",
+) -> LogData:
     """A log from CSV (columns chosen by glob patterns, sorted naturally: q1, q2, ..., q10) or
     NPZ (arrays t, q, tau, optional dq; or a run's NPZ of ``iiobs run``, whose ``side``
     estimator's inputs it takes). Rows with non-finite values are refused with their row
@@ -139,19 +160,23 @@ def load_log(path: str | Path, time: str = "t", q: str = "q*", tau: str = "tau*"
         data, skipped = _read_csv(path, time, q, tau, velocity, skip_bad)
         first_row = 2
     if data["q"].shape[1] != data["tau"].shape[1]:
-        raise LogError(f"{path}: {data['q'].shape[1]} position columns but "
-                         f"{data['tau'].shape[1]} torque columns")
+        raise LogError(
+            f"{path}: {data['q'].shape[1]} position columns but "
+            f"{data['tau'].shape[1]} torque columns"
+        )
     if "dq" in data and data["dq"].shape[1] != data["q"].shape[1]:
-        raise LogError(f"{path}: {data['dq'].shape[1]} velocity columns but "
-                         f"{data['q'].shape[1]} position columns")
+        raise LogError(
+            f"{path}: {data['dq'].shape[1]} velocity columns but "
+            f"{data['q'].shape[1]} position columns"
+        )
     back = np.flatnonzero(np.diff(data["t"]) <= 0)
     if back.size:
         raise LogError(f"{path}: time does not increase at row {int(back[0]) + 1 + first_row}")
-    return LogData(data["t"], data["q"], data["tau"], data.get("dq"), str(path), skipped,
-                   data.get("dt"))
+    return LogData(
+        data["t"], data["q"], data["tau"], data.get("dq"), str(path), skipped, data.get("dt")
+    )
 
 
 def check_width(log: LogData, robot) -> None:
     if log.nv != robot.nv:
-        raise LogError(f"{log.source}: q has {log.nv} columns, {robot.name} has nv = "
-                         f"{robot.nv}")
+        raise LogError(f"{log.source}: q has {log.nv} columns, {robot.name} has nv = {robot.nv}")

@@ -28,7 +28,7 @@ class Trajectory:
     source: str
 
     @classmethod
-    def from_log(cls, t, q, tau, dq, source: str, drop_stale: bool = True) -> "Trajectory":
+    def from_log(cls, t, q, tau, dq, source: str, drop_stale: bool = True) -> Trajectory:
         """A recorded log: time stamps, positions, measured torques, reference velocities.
         ``drop_stale``: a sample whose position repeats the previous one exactly is removed (the
         next one is told the whole interval), as a real-time estimator would skip it."""
@@ -40,13 +40,19 @@ class Trajectory:
         dt = np.concatenate([[0.0], np.diff(t)])
         return cls(t, q, tau, dt, dq, source)
 
-    def segment(self, start: float = -math.inf, stop: float = math.inf) -> "Trajectory":
+    def segment(self, start: float = -math.inf, stop: float = math.inf) -> Trajectory:
         """The samples with start <= t < stop (the first of them is the estimator's y0)."""
         keep = (self.t >= start) & (self.t < stop)
         if keep.sum() < 3:
             raise LogError(f"{self.source}: fewer than 3 samples in [{start}, {stop}) s")
-        return replace(self, t=self.t[keep], y=self.y[keep], u=self.u[keep], dt=self.dt[keep],
-                       reference=self.reference[keep])
+        return replace(
+            self,
+            t=self.t[keep],
+            y=self.y[keep],
+            u=self.u[keep],
+            dt=self.dt[keep],
+            reference=self.reference[keep],
+        )
 
     @property
     def rate_hz(self) -> float:
@@ -60,10 +66,12 @@ def errors(estimate: np.ndarray, reference: np.ndarray, mask: np.ndarray) -> dic
     if not np.all(np.isfinite(err)):
         inf = [math.inf] * err.shape[1]
         return {"rms": math.inf, "p99": math.inf, "rms_per_joint": inf, "p99_per_joint": inf}
-    return {"rms": float(np.sqrt(np.mean(err**2))),
-            "p99": float(np.percentile(np.abs(err), 99)),
-            "rms_per_joint": np.sqrt(np.mean(err**2, axis=0)).tolist(),
-            "p99_per_joint": np.percentile(np.abs(err), 99, axis=0).tolist()}
+    return {
+        "rms": float(np.sqrt(np.mean(err**2))),
+        "p99": float(np.percentile(np.abs(err), 99)),
+        "rms_per_joint": np.sqrt(np.mean(err**2, axis=0)).tolist(),
+        "p99_per_joint": np.percentile(np.abs(err), 99, axis=0).tolist(),
+    }
 
 
 def settled(traj: Trajectory, settle: float = 0.5) -> np.ndarray:
@@ -71,8 +79,9 @@ def settled(traj: Trajectory, settle: float = 0.5) -> np.ndarray:
     return traj.t >= traj.t[0] + settle
 
 
-def local_polynomial_derivative(t: np.ndarray, q: np.ndarray, half_window: int = 10,
-                                degree: int = 2, order: int = 1) -> np.ndarray:
+def local_polynomial_derivative(
+    t: np.ndarray, q: np.ndarray, half_window: int = 10, degree: int = 2, order: int = 1
+) -> np.ndarray:
     """A non-causal reference: at each sample, the ``order``-th derivative (1: velocity, 2:
     acceleration) of the least-squares polynomial of ``degree`` through the 2 half_window + 1
     samples around it (fewer at the ends), in the real time stamps. A quadratic over +-10

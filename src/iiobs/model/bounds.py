@@ -6,21 +6,18 @@ Found by dense quasi-random sampling plus bounded local refinement (scipy), then
 
 from __future__ import annotations
 
-import functools
-import hashlib
-import json
 import math
-import os
 import time
-from dataclasses import dataclass, field, replace
-from pathlib import Path
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 from threadpoolctl import threadpool_limits
 
+from ..errors import ConfigError, ModelError
 from ..progress import Progress
-from ..errors import ConfigError, IiobsError, ModelError
+from .coriolis import power_method, tensor_norm
 from .robot import Robot
 
 
@@ -69,21 +66,31 @@ class Bounds:
             raise ConfigError(f"bound lam1 = {self.lam1} exceeds lam2 = {self.lam2}")
 
     def as_dict(self) -> dict:
-        out = {"lam1": self.lam1, "lam2": self.lam2, "c": self.c}
+        out: dict[str, Any] = {"lam1": self.lam1, "lam2": self.lam2, "c": self.c}
         if self.search is not None:
             s = self.search
             out.update(
-                lam1_raw=s.lam1_raw, lam2_raw=s.lam2_raw, c_raw=s.c_raw, margin=s.margin,
-                q_lam1=s.q_lam1.tolist(), q_lam2=s.q_lam2.tolist(), q_c=s.q_c.tolist(),
-                c_unfolding_max=s.c_unfolding_max, samples=s.samples,
-                coriolis_samples=s.coriolis_samples, refinements=s.refinements,
-                evaluations=s.evaluations, seconds=s.seconds, budget=s.budget,
-                complete=s.complete, cached=s.cached,
+                lam1_raw=s.lam1_raw,
+                lam2_raw=s.lam2_raw,
+                c_raw=s.c_raw,
+                margin=s.margin,
+                q_lam1=s.q_lam1.tolist(),
+                q_lam2=s.q_lam2.tolist(),
+                q_c=s.q_c.tolist(),
+                c_unfolding_max=s.c_unfolding_max,
+                samples=s.samples,
+                coriolis_samples=s.coriolis_samples,
+                refinements=s.refinements,
+                evaluations=s.evaluations,
+                seconds=s.seconds,
+                budget=s.budget,
+                complete=s.complete,
+                cached=s.cached,
             )
         return out
 
     @classmethod
-    def from_dict(cls, data: dict) -> "Bounds":
+    def from_dict(cls, data: dict) -> Bounds:
         """The inverse of :meth:`as_dict`."""
         search = None
         if "samples" in data:
@@ -172,9 +179,15 @@ class _Evaluator:
         Q(v) = C(q, v) v = rnea(q, v, 0) - g(q), so two RNEA derivative calls give it.
         """
         T = self.tensor(q)
-        value, x, _, y, z = _power_method(T[None], x0=self.x_warm, random_starts=0,
-                                          svd_starts=int(self.x_warm is None), tol=1e-10,
-                                          max_iter=100, upper=False)
+        value, x, _, y, z = power_method(
+            T[None],
+            x0=self.x_warm,
+            random_starts=0,
+            svd_starts=int(self.x_warm is None),
+            tol=1e-10,
+            max_iter=100,
+            upper=False,
+        )
         self.x_warm = x
         if not self.symmetric:
             return float(value[0]), None
@@ -184,88 +197,6 @@ class _Evaluator:
         d_plus = pin.computeRNEADerivatives(self.model0, self.data0, cfg, x + y, a0)[0].copy()
         d_minus = pin.computeRNEADerivatives(self.model0, self.data0, cfg, x - y, a0)[0]
         return float(value[0]), 0.25 * z @ (d_plus - d_minus)
-
-
-def _unit(v: np.ndarray) -> np.ndarray:
-    norm = np.linalg.norm(v, axis=-1, keepdims=True)
-    return v / np.where(norm > 0, norm, 1.0)
-
-
-def _top_eig(gram: np.ndarray, count: int = 1) -> tuple[np.ndarray, np.ndarray]:
-    """Largest eigenvalues (clipped at 0) and eigenvectors of a batch of symmetric Gram
-    matrices: singular values squared and vectors, without a full SVD."""
-    w, V = np.linalg.eigh(gram)
-    return np.maximum(w[:, ::-1][:, :count], 0.0), V[:, :, ::-1][:, :, :count]
-
-
-def tensor_norm(
-    T: np.ndarray,
-    x0: np.ndarray | None = None,
-    random_starts: int = 4,
-    svd_starts: int = 3,
-    tol: float = 1e-12,
-    max_iter: int = 300,
-    seed: int = 0,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Spectral norm max ||sum_k x_k T[..., k] y|| over unit x, y, for a batch T (S, n, n, n).
-
-    The higher-order power method (alternating x, y, z updates, each a contraction) finds local
-    maxima; it runs from several starts (``x0`` if given, else the e_k with the largest slice;
-    the top ``svd_starts`` singular vectors of the x-unfolding; ``random_starts`` seeded random
-    directions) and keeps the best, a lower bound that is the exact norm at a local maximum.
-    The smallest spectral norm of the unfoldings is a certified upper bound.
-    Returns (lower, maximizing x, upper).
-    """
-    lower, x, upper, _, _ = _power_method(T, x0, random_starts, svd_starts, tol, max_iter, seed)
-    return lower, x, upper
-
-
-def _power_method(T, x0=None, random_starts=4, svd_starts=3, tol=1e-12, max_iter=300, seed=0,
-                  upper=True):
-    """:func:`tensor_norm`, also returning the maximizing y and z (and no upper bound, None,
-    unless ``upper``). Every contraction is one batched matrix product over a reshaped T
-    (n^2 x n per sample)."""
-    S, n = T.shape[0], T.shape[1]
-    by_k = T.reshape(S, n * n, n)  # (i, j) x k: contracting x
-    bound = u_x = None
-    if upper or svd_starts or x0 is None:
-        unfold_x = np.ascontiguousarray(np.moveaxis(T, 3, 1)).reshape(S, n, n * n)
-        sx, u_x = _top_eig(unfold_x @ unfold_x.transpose(0, 2, 1), max(1, min(svd_starts, n)))
-        if x0 is None:
-            x0 = np.eye(n)[np.argmax(np.linalg.norm(unfold_x, axis=2), axis=1)]
-    if upper:
-        unfold_z = T.reshape(S, n, n * n)
-        sz, _ = _top_eig(unfold_z @ unfold_z.transpose(0, 2, 1))
-        bound = np.sqrt(np.minimum(sx[:, 0], sz[:, 0]))
-    rng = np.random.default_rng(seed)
-    starts = [np.asarray(x0, float).reshape(S, n)]
-    starts += [u_x[:, :, i] for i in range(min(svd_starts, n))]
-    starts += [_unit(rng.standard_normal((S, n))) for _ in range(random_starts)]
-    best = np.full(S, -1.0)
-    best_x, best_y, best_z = np.zeros((S, n)), np.zeros((S, n)), np.zeros((S, n))
-    for x in starts:
-        A = (by_k @ x[:, :, None]).reshape(S, n, n)
-        y = _top_eig(A.transpose(0, 2, 1) @ A)[1][:, :, 0]
-        value = np.zeros(S)
-        z = y
-        for _ in range(max_iter):
-            z = _unit((A @ y[:, :, None])[:, :, 0])
-            y = _unit((A.transpose(0, 2, 1) @ z[:, :, None])[:, :, 0])
-            zy = (z[:, :, None] * y[:, None, :]).reshape(S, 1, n * n)
-            g = (zy @ by_k)[:, 0, :]
-            new = np.linalg.norm(g, axis=1)
-            x = _unit(g)
-            A = (by_k @ x[:, :, None]).reshape(S, n, n)
-            done = np.all(new - value <= tol * np.maximum(new, 1.0))
-            value = new
-            if done:
-                break
-        better = value > best
-        best = np.where(better, value, best)
-        best_x = np.where(better[:, None], x, best_x)
-        best_y = np.where(better[:, None], y, best_y)
-        best_z = np.where(better[:, None], z, best_z)
-    return best, best_x, bound, best_y, best_z
 
 
 def default_samples(dim: int) -> int:
@@ -311,8 +242,9 @@ def estimate_bounds(
     if samples is not None and not (isinstance(samples, int) and samples >= 1):
         raise ConfigError(f"samples must be a positive integer, got {samples!r}")
     if budget is not None and not (isinstance(budget, (int, float)) and budget > 0):
-        raise ConfigError(f"the bounds' time budget must be a positive number of seconds, "
-                         f"got {budget!r}")
+        raise ConfigError(
+            f"the bounds' time budget must be a positive number of seconds, got {budget!r}"
+        )
     # a singular M at the reference is said, with its way forward, before any search
     robot.require_dynamics()
     start = time.perf_counter()
@@ -347,7 +279,7 @@ def estimate_bounds(
         if first and time.perf_counter() > sampling_deadline:
             complete = False
             break
-        eig_rows += [np.linalg.eigvalsh(robot.mass_matrix(full(z))) for z in Z[first:first + 256]]
+        eig_rows += [np.linalg.eigvalsh(robot.mass_matrix(full(z))) for z in Z[first : first + 256]]
         show.note(f"M(q) at {len(eig_rows)}/{n_mass} samples")
     eigs = np.array(eig_rows)
     ev.count += len(eigs)
@@ -370,8 +302,7 @@ def estimate_bounds(
             scale = max(float(np.abs(T).max()), 1e-12)
             ev.symmetric = bool(np.abs(T - np.swapaxes(T, 2, 3)).max() <= 1e-9 * scale)
         sl = slice(first, first + len(T))
-        cvals[sl], cx[sl], cupper[sl] = tensor_norm(T, random_starts=0, svd_starts=0,
-                                                    max_iter=20)
+        cvals[sl], cx[sl], cupper[sl] = tensor_norm(T, random_starts=0, svd_starts=0, max_iter=20)
         n_c = first + len(T)
         for j in np.argsort(-cupper[sl])[:64]:
             best_tensors.append((cupper[first + j], first + j, T[j]))
@@ -409,9 +340,15 @@ def estimate_bounds(
             ev.best = None
             show.note(f"refining {what} from sample {run + 1}/{refine}")
             try:
-                res = minimize(fun, Z[i], method="L-BFGS-B", bounds=bounds_free,
-                               jac=what != "c" or ev.symmetric, options={"maxiter": 60})
-                found = (float(res.fun), res.x)
+                res = minimize(
+                    fun,
+                    Z[i],
+                    method="L-BFGS-B",
+                    bounds=bounds_free,
+                    jac=what != "c" or ev.symmetric,
+                    options={"maxiter": 60},
+                )
+                found: tuple[float, np.ndarray] | None = (float(res.fun), res.x)
             except _OutOfTime:
                 complete = False
                 found = ev.best
@@ -441,74 +378,26 @@ def estimate_bounds(
         w, U = np.linalg.eigh(robot.mass_matrix(full(z1)))
         raise ModelError(robot.singular_mass_message(full(z1), w[0], U[:, 0]))
     search = BoundsSearch(
-        lam1_raw=lam1, lam2_raw=lam2, c_raw=c,
-        q_lam1=full(z1), q_lam2=full(z2), q_c=full(zc),
-        c_unfolding_max=float(cupper.max()), margin=float(margin), samples=len(eigs),
-        coriolis_samples=n_c, refinements=refinements, evaluations=ev.count, seconds=seconds,
-        budget=budget, complete=complete,
+        lam1_raw=lam1,
+        lam2_raw=lam2,
+        c_raw=c,
+        q_lam1=full(z1),
+        q_lam2=full(z2),
+        q_c=full(zc),
+        c_unfolding_max=float(cupper.max()),
+        margin=float(margin),
+        samples=len(eigs),
+        coriolis_samples=n_c,
+        refinements=refinements,
+        evaluations=ev.count,
+        seconds=seconds,
+        budget=budget,
+        complete=complete,
     )
     return Bounds(
         # A one-joint arm has C = 0; any positive c bounds it, and Bounds wants c > 0.
-        lam1=lam1 * (1 - margin), lam2=lam2 * (1 + margin), c=max(c, 1e-12) * (1 + margin),
+        lam1=lam1 * (1 - margin),
+        lam2=lam2 * (1 + margin),
+        c=max(c, 1e-12) * (1 + margin),
         search=search,
     )
-
-
-def cache_dir() -> Path:
-    """Where computed bounds are kept: $IIOBS_CACHE_DIR, else $XDG_CACHE_HOME/iiobs/bounds,
-    else ~/.cache/iiobs/bounds."""
-    if os.environ.get("IIOBS_CACHE_DIR"):
-        return Path(os.environ["IIOBS_CACHE_DIR"])
-    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
-    return Path(base) / "iiobs" / "bounds"
-
-
-@functools.lru_cache(maxsize=None)
-def _code_digest() -> bytes:
-    """This module's code, read once: a change to the search invalidates the cache."""
-    return hashlib.sha256(Path(__file__).read_bytes()).digest()
-
-
-def _cache_key(robot: Robot, settings: dict) -> str:
-    """A hash of everything the bounds depend on: the model as Pinocchio holds it (bodies,
-    joints, limits, armature: so locking, chains and file edits all count), the search
-    settings and this module's code."""
-    h = hashlib.sha256()
-    h.update(robot.model.saveToString().encode())
-    for arr in (robot.model.armature, robot.lower_limits, robot.upper_limits):
-        h.update(np.ascontiguousarray(arr, float).tobytes())
-    h.update(json.dumps(settings, sort_keys=True).encode())
-    h.update(_code_digest())
-    return h.hexdigest()[:32]
-
-
-def cached_bounds(
-    robot: Robot,
-    margin: float = 0.05,
-    samples: int | None = None,
-    budget: float | None = None,
-    progress: bool = False,
-    cache: bool = True,
-) -> Bounds:
-    """:func:`estimate_bounds` with its default search, kept in :func:`cache_dir` per model
-    hash, so the same model (file, locks, armature) is computed once. A cache that cannot be
-    read or written is skipped, never an error."""
-    settings = {"margin": margin, "samples": samples, "budget": budget}
-    path = cache_dir() / f"{_cache_key(robot, settings)}.json" if cache else None
-    if path is not None and path.is_file():
-        try:
-            bounds = Bounds.from_dict(json.loads(path.read_text()))
-            return replace(bounds, search=replace(bounds.search, cached=True))
-        except (OSError, ValueError, KeyError, TypeError, IiobsError):
-            pass
-    bounds = estimate_bounds(robot, margin=margin, samples=samples, budget=budget,
-                             progress=progress)
-    if path is not None:
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            tmp = path.with_suffix(f".{os.getpid()}.tmp")
-            tmp.write_text(json.dumps(bounds.as_dict()))
-            os.replace(tmp, path)
-        except OSError:
-            pass
-    return bounds

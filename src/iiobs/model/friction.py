@@ -28,8 +28,9 @@ def _per_joint(name: str, value, nv: int, who: str) -> np.ndarray:
     if arr.ndim == 0:
         arr = np.full(nv, float(arr))
     if arr.shape != (nv,):
-        raise ConfigError(f"{who}: friction {name} has {arr.size} entries, the robot has "
-                         f"{nv} joints")
+        raise ConfigError(
+            f"{who}: friction {name} has {arr.size} entries, the robot has {nv} joints"
+        )
     if not (np.all(np.isfinite(arr)) and np.all(arr >= 0)):
         raise ConfigError(f"{who}: friction {name} must be >= 0, got {arr.tolist()}")
     return arr
@@ -46,17 +47,34 @@ class FrictionModel:
     smoothing_velocity: float = 0.05
 
     @classmethod
-    def create(cls, nv: int, viscous=0.0, coulomb=0.0, stiction=0.0,
-               stribeck_velocity: float = 0.1, smoothing_velocity: float = 0.05,
-               who: str = "friction") -> "FrictionModel":
+    def create(
+        cls,
+        nv: int,
+        viscous=0.0,
+        coulomb=0.0,
+        stiction=0.0,
+        stribeck_velocity: float = 0.1,
+        smoothing_velocity: float = 0.05,
+        who: str = "friction",
+    ) -> FrictionModel:
         """Validated model; each coefficient a number (all joints) or nv numbers."""
-        for name, v in (("stribeck_velocity", stribeck_velocity),
-                        ("smoothing_velocity", smoothing_velocity)):
+        for name, v in (
+            ("stribeck_velocity", stribeck_velocity),
+            ("smoothing_velocity", smoothing_velocity),
+        ):
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ConfigError(f"{who}: friction {name} must be a number > 0 (rad/s), got {v!r}")
-        return cls(*(np.ascontiguousarray(_per_joint(name, value, nv, who)) for name, value in
-                     (("viscous", viscous), ("coulomb", coulomb), ("stiction", stiction))),
-                   float(stribeck_velocity), float(smoothing_velocity))
+
+        def coefficient(name: str, value) -> np.ndarray:
+            return np.ascontiguousarray(_per_joint(name, value, nv, who))
+
+        return cls(
+            coefficient("viscous", viscous),
+            coefficient("coulomb", coulomb),
+            coefficient("stiction", stiction),
+            float(stribeck_velocity),
+            float(smoothing_velocity),
+        )
 
     @property
     def nv(self) -> int:
@@ -73,9 +91,13 @@ class FrictionModel:
         from ..native import Native
 
         model = Native("friction", self.nv)
-        model.set(viscous=self.viscous, coulomb=self.coulomb, stiction=self.stiction,
-                  stribeck_velocity=self.stribeck_velocity,
-                  smoothing_velocity=self.smoothing_velocity)
+        model.set(
+            viscous=self.viscous,
+            coulomb=self.coulomb,
+            stiction=self.stiction,
+            stribeck_velocity=self.stribeck_velocity,
+            smoothing_velocity=self.smoothing_velocity,
+        )
         return model
 
     def torque(self, v: np.ndarray) -> np.ndarray:
@@ -86,16 +108,25 @@ class FrictionModel:
         model.lib.friction_torque(model.ptr, v.ctypes.data, out.ctypes.data)
         return out
 
-    def scaled(self, factor: np.ndarray) -> "FrictionModel":
+    def scaled(self, factor: np.ndarray) -> FrictionModel:
         """Each joint's coefficients times ``factor[j]`` (e.g. M_jj, to give friction as a rate)."""
-        return FrictionModel.create(self.nv, self.viscous * factor, self.coulomb * factor,
-                                    self.stiction * factor, self.stribeck_velocity,
-                                    self.smoothing_velocity)
+        return FrictionModel.create(
+            self.nv,
+            self.viscous * factor,
+            self.coulomb * factor,
+            self.stiction * factor,
+            self.stribeck_velocity,
+            self.smoothing_velocity,
+        )
 
     def as_dict(self) -> dict:
-        return {"viscous": self.viscous.tolist(), "coulomb": self.coulomb.tolist(),
-                "stiction": self.stiction.tolist(), "stribeck_velocity": self.stribeck_velocity,
-                "smoothing_velocity": self.smoothing_velocity}
+        return {
+            "viscous": self.viscous.tolist(),
+            "coulomb": self.coulomb.tolist(),
+            "stiction": self.stiction.tolist(),
+            "stribeck_velocity": self.stribeck_velocity,
+            "smoothing_velocity": self.smoothing_velocity,
+        }
 
 
 def save_friction(path, model: FrictionModel, offset: np.ndarray) -> None:
@@ -110,7 +141,9 @@ def load_friction(path, nv: int) -> tuple[FrictionModel, np.ndarray]:
     known = {"viscous", "coulomb", "stiction", "stribeck_velocity", "smoothing_velocity", "offset"}
     unknown = sorted(set(doc) - known)
     if unknown:
-        raise ConfigError(f"{path}: unknown key '{unknown[0]}' (allowed: {', '.join(sorted(known))})")
+        raise ConfigError(
+            f"{path}: unknown key '{unknown[0]}' (allowed: {', '.join(sorted(known))})"
+        )
     offset = np.asarray(doc.pop("offset", np.zeros(nv)), float)
     if offset.shape != (nv,) or not np.all(np.isfinite(offset)):
         raise ConfigError(f"{path}: offset must be {nv} finite numbers")

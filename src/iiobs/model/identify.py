@@ -60,8 +60,18 @@ def dynamic_parameters(J: np.ndarray) -> np.ndarray:
     """Inverse of :func:`pseudo_inertia`."""
     sigma = J[:3, :3]
     inertia = np.trace(sigma) * np.eye(3) - sigma
-    return np.array([J[3, 3], *J[:3, 3], inertia[0, 0], inertia[0, 1], inertia[1, 1],
-                     inertia[0, 2], inertia[1, 2], inertia[2, 2]])
+    return np.array(
+        [
+            J[3, 3],
+            *J[:3, 3],
+            inertia[0, 0],
+            inertia[0, 1],
+            inertia[1, 1],
+            inertia[0, 2],
+            inertia[1, 2],
+            inertia[2, 2],
+        ]
+    )
 
 
 _TRIL = np.tril_indices(4)
@@ -76,8 +86,10 @@ def to_log_cholesky(pi: np.ndarray) -> np.ndarray:
     try:
         L = np.linalg.cholesky(J)
     except np.linalg.LinAlgError:
-        raise ModelError("a body of the URDF is not physically consistent (its pseudo-inertia "
-                         "is not positive definite)") from None
+        raise ModelError(
+            "a body of the URDF is not physically consistent (its pseudo-inertia "
+            "is not positive definite)"
+        ) from None
     theta = L[_TRIL].copy()
     theta[_DIAG] = np.log(theta[_DIAG])
     return theta
@@ -134,9 +146,14 @@ def regressor_data(robot: Robot, traj: Trajectory) -> tuple[np.ndarray, np.ndarr
     return Y, v, a
 
 
-def identify(robot: Robot, traj: Trajectory, holdout: float = 0.3,
-             regularization: float = 1e-2, max_evaluations: int = 300,
-             progress: bool = False) -> Identified:
+def identify(
+    robot: Robot,
+    traj: Trajectory,
+    holdout: float = 0.3,
+    regularization: float = 1e-2,
+    max_evaluations: int = 300,
+    progress: bool = False,
+) -> Identified:
     """Identify ``robot``'s moving bodies, friction and torque offsets on ``traj`` (positions
     and measured torques; stale samples already removed), fitting on the first 1 - holdout of
     the samples and reporting the torque RMS per joint on the rest, before and after."""
@@ -147,15 +164,17 @@ def identify(robot: Robot, traj: Trajectory, holdout: float = 0.3,
     n, nv = traj.t.size, robot.nv
     half = half_window(traj)
     if n < 4 * half + 10:
-        raise LogError(f"{traj.source}: {n} samples are too few to identify from (the "
-                         f"derivatives need +-{half} samples)")
+        raise LogError(
+            f"{traj.source}: {n} samples are too few to identify from (the "
+            f"derivatives need +-{half} samples)"
+        )
     if progress:
         print(f"regressors for {n} samples...", file=sys.stderr, flush=True)
     Y, v, _ = regressor_data(robot, traj)
     tau = traj.u.reshape(-1)
     # the ends of the log have one-sided derivatives: leave them out
     edge = np.zeros(n, bool)
-    edge[half:n - half] = True
+    edge[half : n - half] = True
     split = int(round((1 - holdout) * n))
     # every stride-th sample: at 1 kHz neighbours repeat each other, and the fit is stride times
     # cheaper
@@ -172,79 +191,109 @@ def identify(robot: Robot, traj: Trajectory, holdout: float = 0.3,
         F[j::nv, 3 * j + 1] = np.tanh(v[:, j] / SMOOTHING_VELOCITY)
         F[j::nv, 3 * j + 2] = 1.0
     Yf, Ff, tf = Y[fit], F[fit], tau[fit]
-    scale = np.concatenate([np.maximum(p[0], 1e-3) * np.array(
-        [1, *[LENGTH_SCALE] * 3, *[LENGTH_SCALE**2] * 6]) for p in pi0])
+    scale = np.concatenate(
+        [
+            np.maximum(p[0], 1e-3) * np.array([1, *[LENGTH_SCALE] * 3, *[LENGTH_SCALE**2] * 6])
+            for p in pi0
+        ]
+    )
     w = math.sqrt(regularization * fit.sum() / nv)
 
     def params(x):
-        return np.concatenate([from_log_cholesky(x[10 * i:10 * i + 10]) for i in range(nb)])
+        return np.concatenate([from_log_cholesky(x[10 * i : 10 * i + 10]) for i in range(nb)])
 
     def residual(x):
         with np.errstate(over="ignore", invalid="ignore"):  # trf shrinks a step that overflows
             pi = params(x)
-            data = Yf @ pi + Ff @ x[10 * nb:] - tf
+            data = Yf @ pi + Ff @ x[10 * nb :] - tf
         return np.concatenate([data, w * (pi - pi0.reshape(-1)) / scale])
 
     def jacobian(x):
         dpi = np.zeros((10 * nb, 10 * nb))
         for i in range(nb):
-            dpi[10 * i:10 * i + 10, 10 * i:10 * i + 10] = _d_from_log_cholesky(x[10 * i:10 * i + 10])
+            dpi[10 * i : 10 * i + 10, 10 * i : 10 * i + 10] = _d_from_log_cholesky(
+                x[10 * i : 10 * i + 10]
+            )
         top = np.hstack([Yf @ dpi, Ff])
         bottom = np.hstack([w * dpi / scale[:, None], np.zeros((10 * nb, 3 * nv))])
         return np.vstack([top, bottom])
 
     lower = np.concatenate([np.full(10 * nb, -np.inf), np.tile([0.0, 0.0, -np.inf], nv)])
     x0 = np.concatenate([theta0, np.zeros(3 * nv)])
-    x0[10 * nb:] = np.maximum(x0[10 * nb:], lower[10 * nb:])
+    x0[10 * nb :] = np.maximum(x0[10 * nb :], lower[10 * nb :])
     if progress:
-        print(f"least squares: {Yf.shape[0]} rows, {x0.size} parameters...", file=sys.stderr,
-              flush=True)
-    sol = optimize.least_squares(residual, x0, jac=jacobian, bounds=(lower, np.inf),
-                                 method="trf", x_scale="jac", max_nfev=max_evaluations,
-                                 ftol=1e-6, xtol=1e-8)
+        print(
+            f"least squares: {Yf.shape[0]} rows, {x0.size} parameters...",
+            file=sys.stderr,
+            flush=True,
+        )
+    sol = optimize.least_squares(
+        residual,
+        x0,
+        jac=jacobian,
+        bounds=(lower, np.inf),
+        method="trf",
+        x_scale="jac",
+        max_nfev=max_evaluations,
+        ftol=1e-6,
+        xtol=1e-8,
+    )
     pi = params(sol.x)
-    fr = sol.x[10 * nb:].reshape(nv, 3)
+    fr = sol.x[10 * nb :].reshape(nv, 3)
 
     def rms(pred, mask):
         err = (pred - tau).reshape(n, nv)[mask[::nv]]
         return np.sqrt(np.mean(err**2, axis=0))
 
     before = Y @ pi0.reshape(-1)
-    after = Y @ pi + F @ sol.x[10 * nb:]
-    friction = FrictionModel.create(nv, viscous=fr[:, 0], coulomb=fr[:, 1],
-                                    smoothing_velocity=SMOOTHING_VELOCITY)
-    return Identified(robot, pi.reshape(nb, 10), friction, fr[:, 2], rms(before, held),
-                      rms(after, held), rms(after, fit), int(fit.sum() // nv),
-                      int(held.sum() // nv), int(sol.nfev))
+    after = Y @ pi + F @ sol.x[10 * nb :]
+    friction = FrictionModel.create(
+        nv, viscous=fr[:, 0], coulomb=fr[:, 1], smoothing_velocity=SMOOTHING_VELOCITY
+    )
+    return Identified(
+        robot,
+        pi.reshape(nb, 10),
+        friction,
+        fr[:, 2],
+        rms(before, held),
+        rms(after, held),
+        rms(after, fit),
+        int(fit.sum() // nv),
+        int(held.sum() // nv),
+        int(sol.nfev),
+    )
 
 
 # ---- the URDF ---------------------------------------------------------------------------
 def _inertial_xml(pi: np.ndarray, indent: str) -> str:
     if pi[0] > 0:
         inertia = pin.Inertia.FromDynamicParameters(pi)
-        mass, c, I = inertia.mass, inertia.lever, inertia.inertia
+        mass, c, rot = inertia.mass, inertia.lever, inertia.inertia
     else:  # a merged link: no mass
-        mass, c, I = 0.0, np.zeros(3), np.zeros((3, 3))
+        mass, c, rot = 0.0, np.zeros(3), np.zeros((3, 3))
     f = lambda x: f"{x:.9g}"  # noqa: E731
-    return (f"{indent}<inertial>\n"
-            f"{indent}  <origin xyz=\"{f(c[0])} {f(c[1])} {f(c[2])}\" rpy=\"0 0 0\"/>\n"
-            f"{indent}  <mass value=\"{f(mass)}\"/>\n"
-            f"{indent}  <inertia ixx=\"{f(I[0, 0])}\" ixy=\"{f(I[0, 1])}\" ixz=\"{f(I[0, 2])}\" "
-            f"iyy=\"{f(I[1, 1])}\" iyz=\"{f(I[1, 2])}\" izz=\"{f(I[2, 2])}\"/>\n"
-            f"{indent}</inertial>")
+    return (
+        f"{indent}<inertial>\n"
+        f'{indent}  <origin xyz="{f(c[0])} {f(c[1])} {f(c[2])}" rpy="0 0 0"/>\n'
+        f'{indent}  <mass value="{f(mass)}"/>\n'
+        f'{indent}  <inertia ixx="{f(rot[0, 0])}" ixy="{f(rot[0, 1])}" ixz="{f(rot[0, 2])}" '
+        f'iyy="{f(rot[1, 1])}" iyz="{f(rot[1, 2])}" izz="{f(rot[2, 2])}"/>\n'
+        f"{indent}</inertial>"
+    )
 
 
 def _replace_inertial(text: str, link: str, pi: np.ndarray, source: Path) -> str:
     pattern = re.compile(r'(<link\b[^>]*\bname\s*=\s*"' + re.escape(link) + r'"[^>]*?)(/?)>')
     match = pattern.search(text)
     if match is None:
-        raise ModelError(f"{source}: no <link name=\"{link}\"> to write the identified inertia to")
+        raise ModelError(f'{source}: no <link name="{link}"> to write the identified inertia to')
     start = match.end()
     line_start = text.rfind("\n", 0, match.start()) + 1
-    indent = re.match(r"\s*", text[line_start:match.start()]).group(0) + "  "
+    prefix = text[line_start : match.start()]
+    indent = prefix[: len(prefix) - len(prefix.lstrip())] + "  "
     if match.group(2) == "/":  # <link name="x"/>: open it
         body = "\n" + _inertial_xml(pi, indent) + "\n" + indent[:-2]
-        return text[:match.start()] + match.group(1) + ">" + body + "</link>" + text[match.end():]
+        return text[: match.start()] + match.group(1) + ">" + body + "</link>" + text[match.end() :]
     end = text.find("</link>", start)
     inner = text[start:end]
     block = re.search(r"[ \t]*<inertial\b.*?</inertial>", inner, flags=re.S)
@@ -252,7 +301,7 @@ def _replace_inertial(text: str, link: str, pi: np.ndarray, source: Path) -> str
     if block is None:
         inner = "\n" + new + inner
     else:
-        inner = inner[:block.start()] + new + inner[block.end():]
+        inner = inner[: block.start()] + new + inner[block.end() :]
     return text[:start] + inner + text[end:]
 
 
@@ -274,8 +323,12 @@ def write_urdf(result: Identified, out: Path) -> list[str]:
         link = children[joint]
         text = _replace_inertial(text, link, result.pi[j - 1], source)
         for f in model.frames:
-            if (f.type == pin.FrameType.BODY and f.parentJoint == j and f.name != link
-                    and _has_inertial(text, f.name)):
+            if (
+                f.type == pin.FrameType.BODY
+                and f.parentJoint == j
+                and f.name != link
+                and _has_inertial(text, f.name)
+            ):
                 text = _replace_inertial(text, f.name, _ZERO_POINT, source)
                 zeroed.append(f.name)
     out.write_text(text)
@@ -290,7 +343,7 @@ def _has_inertial(text: str, link: str) -> bool:
     match = re.search(r'<link\b[^>]*\bname\s*=\s*"' + re.escape(link) + r'"[^>]*?(/?)>', text)
     if match is None or match.group(1) == "/":
         return False
-    return "<inertial" in text[match.end():text.find("</link>", match.end())]
+    return "<inertial" in text[match.end() : text.find("</link>", match.end())]
 
 
 def _child_links(text: str, source: Path) -> dict[str, str]:
@@ -298,9 +351,10 @@ def _child_links(text: str, source: Path) -> dict[str, str]:
         root = ET.fromstring(text)
     except ET.ParseError as exc:
         raise ModelError(f"{source}: malformed XML ({exc})") from None
-    out = {}
+    out: dict[str, str] = {}
     for joint in root.iter("joint"):
         child = joint.find("child")
-        if child is not None:
-            out[joint.get("name")] = child.get("link")
+        name, link = joint.get("name"), None if child is None else child.get("link")
+        if name is not None and link is not None:
+            out[name] = link
     return out

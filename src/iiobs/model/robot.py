@@ -7,187 +7,19 @@ Units: rad (m for prismatic joints), rad/s, N m (N), kg m^2.
 
 from __future__ import annotations
 
-import difflib
 import os
 import warnings
-from dataclasses import dataclass
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 import pinocchio as pin
 
 from ..errors import ModelError
-from .urdf import UrdfText, build_model, read_urdf
-
-#: URDF files shipped with iiobs (the paper's arm, generated chains), by stem name.
-BUNDLED_ROBOTS_DIR = Path(__file__).parents[1] / "robots"
+from .sources import build_model_of, resolve_source
+from .tree import chain_joints, find_frame, lock_joints, tips
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-
-
-@dataclass(frozen=True)
-class _Source:
-    """Where a robot comes from: its URDF, and what example-robot-data adds to it."""
-
-    name: str
-    urdf: Path
-    srdf: Path | None = None
-    ref_posture: str | None = None
-    rotor_parameters: bool = False
-    #: How errors name this robot: its path, or its name when it comes from a package.
-    label: str = ""
-
-
-def bundled_robot_names() -> list[str]:
-    """Names of the URDF files in iiobs's ``iiobs/robots/`` folder."""
-    if not BUNDLED_ROBOTS_DIR.is_dir():
-        return []
-    return sorted(p.stem for p in BUNDLED_ROBOTS_DIR.glob("*.urdf"))
-
-
-def _erd_loaders() -> dict:
-    from example_robot_data import robots_loader
-
-    loaders = dict(robots_loader.ROBOTS)
-    # example-robot-data 5.0 maps "ur3" to the UR5 loader; the UR3 loader is the right one.
-    loaders["ur3"] = robots_loader.UR3Loader
-    return loaders
-
-
-def _erd_source(name: str, loader) -> _Source:
-    from example_robot_data.utils import getModelPath
-
-    if not loader.urdf_filename:
-        raise ModelError(f"example-robot-data robot '{name}' has no URDF (only SDF)")
-    rel = os.path.join(loader.path, loader.urdf_subpath, loader.urdf_filename)
-    root = Path(getModelPath(rel))
-    if getattr(loader, "free_flyer", False):
-        raise ModelError(
-            f"example-robot-data robot '{name}' has a floating base (its loader adds a "
-            f"free-flyer root joint); iiobs needs a fixed base: give its URDF file "
-            f"({(root / rel).resolve()}) to have its root link bolted to the world, with "
-            "--chain ROOT:TIP to keep one arm"
-        )
-    srdf = None
-    if loader.srdf_filename:
-        srdf = root / loader.path / loader.srdf_subpath / loader.srdf_filename
-    return _Source(
-        name=name,
-        urdf=root / rel,
-        srdf=srdf,
-        ref_posture=loader.ref_posture if srdf is not None else None,
-        rotor_parameters=bool(getattr(loader, "has_rotor_parameters", False)),
-        label=f"example-robot-data '{name}'",
-    )
-
-
-def _resolve(source: str | os.PathLike) -> _Source:
-    text = os.fspath(source)
-    path = Path(text).expanduser()
-    if path.is_file():
-        return _Source(name=path.stem, urdf=path, label=str(path))
-    looks_like_path = path.suffix.lower() in (".urdf", ".xml") or os.sep in text
-    if looks_like_path:
-        raise ModelError(f"{text}: no such URDF file")
-    if text in bundled_robot_names():
-        return _Source(name=text, urdf=BUNDLED_ROBOTS_DIR / f"{text}.urdf", label=text)
-    loaders = _erd_loaders()
-    if text in loaders:
-        return _erd_source(text, loaders[text])
-    known = bundled_robot_names() + sorted(loaders)
-    close = difflib.get_close_matches(text, known, n=5, cutoff=0.5)
-    hint = f"; did you mean {', '.join(close)}?" if close else ""
-    raise ModelError(
-        f"unknown robot '{text}': not a URDF file, not a bundled robot "
-        f"({', '.join(bundled_robot_names())}) and not an example-robot-data name{hint}"
-    )
-
-
-def _build_model(src: _Source) -> tuple[pin.Model, np.ndarray, UrdfText]:
-    """The kinematic-dynamic model (no geometry: meshes are not needed) and its reference q."""
-    urdf = read_urdf(src.urdf)
-    model = build_model(urdf)
-    q_ref = pin.neutral(model)
-    if src.srdf is not None and src.srdf.is_file():
-        if src.rotor_parameters:
-            pin.loadRotorParameters(model, str(src.srdf), False)
-            model.armature = np.multiply(
-                model.rotorInertia.flat, np.square(model.rotorGearRatio.flat)
-            )
-        pin.loadReferenceConfigurations(model, str(src.srdf), False)
-        if src.ref_posture is not None and src.ref_posture in model.referenceConfigurations:
-            q_ref = pin.normalize(model, model.referenceConfigurations[src.ref_posture].copy())
-    return model, q_ref, urdf
-
-
-#: Which frame a name means when several share it: a link's body frame first.
-_FRAME_PRIORITY = (pin.FrameType.BODY, pin.FrameType.FIXED_JOINT, pin.FrameType.JOINT,
-                   pin.FrameType.OP_FRAME, pin.FrameType.SENSOR)
-
-
-def find_frame(model: pin.Model, name: str, label: str) -> int:
-    """Index of the frame called ``name``: by type (body, fixed joint, joint) when names repeat;
-    an unknown name is an error listing close and valid names."""
-    for kind in _FRAME_PRIORITY:
-        if model.existFrame(name, kind):
-            return int(model.getFrameId(name, kind))
-    names = sorted({f.name for f in model.frames} - {"universe"})
-    close = difflib.get_close_matches(name, names, n=4, cutoff=0.4)
-    hint = f"; did you mean {', '.join(close)}?" if close else ""
-    listing = ", ".join(names[:40]) + (f" and {len(names) - 40} more" if len(names) > 40 else "")
-    raise ModelError(f"{label}: unknown frame '{name}'{hint} (frames: {listing})")
-
-
-def tips(model: pin.Model) -> list[int]:
-    """Joints with no child joint: one per branch of the kinematic tree."""
-    parents = set(model.parents[1:])
-    return [j for j in range(1, model.njoints) if j not in parents]
-
-
-def chain_joints(model: pin.Model, spec: str, label: str) -> tuple[list[str], str]:
-    """For ``ROOT:TIP`` (or ``TIP``): the joints not on the path from link ROOT (default: the
-    world) to frame TIP, to be locked, and the TIP frame's name."""
-    root_name, _, tip_name = spec.rpartition(":")
-    if not tip_name:
-        raise ModelError(f"{label}: --chain takes ROOT:TIP (link names), got {spec!r}")
-    tip = model.frames[find_frame(model, tip_name, label)].parentJoint
-    path = []
-    j = tip
-    while j != 0:
-        path.append(j)
-        j = model.parents[j]
-    if root_name:
-        root = model.frames[find_frame(model, root_name, label)].parentJoint
-        if root != 0 and root not in path:
-            raise ModelError(f"{label}: --chain {spec}: '{tip_name}' is not below '{root_name}'")
-        path = path[: path.index(root)] if root in path else path
-    if not path:
-        raise ModelError(f"{label}: --chain {spec}: no joint between '{root_name}' and "
-                         f"'{tip_name}'")
-    return [model.names[j] for j in range(1, model.njoints) if j not in path], tip_name
-
-
-def _lock(model: pin.Model, q_ref: np.ndarray, names: Sequence[str], label: str):
-    ids = []
-    for name in names:
-        if not model.existJointName(name):
-            movable = [model.names[j] for j in range(1, model.njoints)]
-            close = difflib.get_close_matches(name, movable, n=3, cutoff=0.4)
-            hint = f" (did you mean {', '.join(close)}?)" if close else ""
-            raise ModelError(
-                f"{label}: cannot lock joint '{name}': no such joint{hint}; "
-                f"joints: {', '.join(movable)}"
-            )
-        ids.append(model.getJointId(name))
-    if not ids:
-        return model, q_ref
-    reduced = pin.buildReducedModel(model, ids, q_ref)
-    keep = [j for j in range(1, model.njoints) if j not in ids]
-    q_red = np.concatenate(
-        [q_ref[model.idx_qs[j] : model.idx_qs[j] + model.nqs[j]] for j in keep] or [np.zeros(0)]
-    )
-    return reduced, q_red
 
 
 class Robot:
@@ -211,15 +43,20 @@ class Robot:
         self.urdf = urdf
         self.nv = int(model.nv)
         self.nq = int(model.nq)
-        plain_q, plain_v, cs_q, cs_v = [], [], [], []
+        plain_q: list[int] = []
+        plain_v: list[int] = []
+        cs_q: list[int] = []
+        cs_v: list[int] = []
         for j in range(1, model.njoints):
             jm = model.joints[j]
             if jm.nv != 1 or jm.nq not in (1, 2):
                 raise ModelError(_multi_dof_message(urdf, model.names[j], jm))
             (plain_q if jm.nq == 1 else cs_q).append(jm.idx_q)
             (plain_v if jm.nq == 1 else cs_v).append(jm.idx_v)
-        self._plain_q, self._plain_v = np.array(plain_q, int), np.array(plain_v, int)
-        self._cs_q, self._cs_v = np.array(cs_q, int), np.array(cs_v, int)
+        self._plain_q = np.array(plain_q, dtype=np.int64)
+        self._plain_v = np.array(plain_v, dtype=np.int64)
+        self._cs_q = np.array(cs_q, dtype=np.int64)
+        self._cs_v = np.array(cs_v, dtype=np.int64)
         self.continuous = np.zeros(self.nv, bool)
         self.continuous[self._cs_v] = True
         self.prismatic = np.array(
@@ -242,7 +79,8 @@ class Robot:
 
     # ---- coordinates -------------------------------------------------------------------
     def configuration(self, q: np.ndarray) -> np.ndarray:
-        """Pinocchio's configuration (nq) for coordinates ``q`` (nv): cos/sin for continuous joints."""
+        """Pinocchio's configuration (nq) for coordinates ``q`` (nv): cos/sin for continuous
+        joints."""
         if self.nq == self.nv:
             return q
         cfg = np.empty(self.nq)
@@ -264,9 +102,7 @@ class Robot:
         arr = np.asarray(value, dtype=float)
         size = self.nv if size is None else size
         if arr.shape != (size,):
-            raise ModelError(
-                f"{self.name}: {name} must have shape ({size},), got {arr.shape}"
-            )
+            raise ModelError(f"{self.name}: {name} must have shape ({size},), got {arr.shape}")
         return arr
 
     # ---- frames ------------------------------------------------------------------------
@@ -348,31 +184,44 @@ class Robot:
         """Why M(q) has eigenvalue ``smallest`` along ``direction``, and the way forward."""
         where = f"{self.name}: M(q) is singular"
         if smallest < -1e-10:
-            return (f"{self.name}: M(q) is indefinite (eigenvalue {smallest:.3g} at q = "
-                    f"{np.round(q, 3).tolist()}): a link inertia is not physical (check the "
-                    "URDF's <inertia> values: each must be positive semidefinite)")
+            return (
+                f"{self.name}: M(q) is indefinite (eigenvalue {smallest:.3g} at q = "
+                f"{np.round(q, 3).tolist()}): a link inertia is not physical (check the "
+                "URDF's <inertia> values: each must be positive semidefinite)"
+            )
         if np.all(self.subtree_masses() == 0) and not np.any(self.model.armature):
-            links = [f.name for f in self.model.frames
-                     if f.type == pin.FrameType.BODY and f.parentJoint > 0]
-            return (f"{self.name}: kinematic only: no link that a joint moves has mass ("
-                    f"{', '.join(links[:12])}{' ...' if len(links) > 12 else ''}); there are no "
-                    "dynamics to observe: use a description with <inertial> elements, or "
-                    "identify them from a recorded log (iiobs identify LOG --robot FILE --out "
-                    "NEW.urdf)")
+            links = [
+                f.name
+                for f in self.model.frames
+                if f.type == pin.FrameType.BODY and f.parentJoint > 0
+            ]
+            return (
+                f"{self.name}: kinematic only: no link that a joint moves has mass ("
+                f"{', '.join(links[:12])}{' ...' if len(links) > 12 else ''}); there are no "
+                "dynamics to observe: use a description with <inertial> elements, or "
+                "identify them from a recorded log (iiobs identify LOG --robot FILE --out "
+                "NEW.urdf)"
+            )
         culprits = [j for j in np.argsort(-np.abs(direction)) if abs(direction[j]) > 0.3]
         masses = self.subtree_masses()
         parts = []
         massless = [self.joint_names[j] for j in culprits if masses[j] == 0]
         heavy = [self.joint_names[j] for j in culprits if masses[j] > 0]
         if massless:
-            parts.append(f"joint(s) {', '.join(massless)} move only links without mass: lock "
-                         f"them (--lock {' '.join(massless)}), as for a gripper's fingers, or "
-                         "give the links inertias")
+            parts.append(
+                f"joint(s) {', '.join(massless)} move only links without mass: lock "
+                f"them (--lock {' '.join(massless)}), as for a gripper's fingers, or "
+                "give the links inertias"
+            )
         if heavy:
-            parts.append(f"joint(s) {', '.join(heavy)} move mass with no inertia about their "
-                         "axis (point masses on it): add rotor inertia (--armature VALUE in "
-                         "kg m^2, or [robots] armature), as real actuators have")
-        return f"{where} (along {', '.join(self.joint_names[j] for j in culprits)}): " + "; ".join(parts)
+            parts.append(
+                f"joint(s) {', '.join(heavy)} move mass with no inertia about their "
+                "axis (point masses on it): add rotor inertia (--armature VALUE in "
+                "kg m^2, or [robots] armature), as real actuators have"
+            )
+        return f"{where} (along {', '.join(self.joint_names[j] for j in culprits)}): " + "; ".join(
+            parts
+        )
 
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, nv={self.nv}, nq={self.nq}, frame={self.frame!r})"
@@ -382,11 +231,15 @@ def _multi_dof_message(urdf: Path, name: str, jm) -> str:
     kind = jm.shortname()
     if kind in ("JointModelFreeFlyer", "JointModelPlanar"):
         what = "a floating base" if kind == "JointModelFreeFlyer" else "a planar base"
-        return (f"{urdf}: joint '{name}' is {what}; iiobs needs a fixed base: make '{name}' a "
-                "fixed joint in the URDF (the base bolted to the world), or select one arm "
-                "below it with --chain ROOT:TIP, which locks it")
-    return (f"{urdf}: joint '{name}' ({kind}) has {jm.nv} degrees of freedom; iiobs handles "
-            "one-DOF joints (revolute, continuous, prismatic): lock it with --lock")
+        return (
+            f"{urdf}: joint '{name}' is {what}; iiobs needs a fixed base: make '{name}' a "
+            "fixed joint in the URDF (the base bolted to the world), or select one arm "
+            "below it with --chain ROOT:TIP, which locks it"
+        )
+    return (
+        f"{urdf}: joint '{name}' ({kind}) has {jm.nv} degrees of freedom; iiobs handles "
+        "one-DOF joints (revolute, continuous, prismatic): lock it with --lock"
+    )
 
 
 def _armature(value, model: pin.Model, label: str) -> np.ndarray:
@@ -394,8 +247,10 @@ def _armature(value, model: pin.Model, label: str) -> np.ndarray:
     if arr.size == 1:
         arr = np.full(model.nv, float(arr[0]))
     if arr.shape != (model.nv,) or not np.all(np.isfinite(arr) & (arr >= 0)):
-        raise ModelError(f"{label}: armature must be one number or {model.nv} numbers (one per "
-                         f"joint, kg m^2), each >= 0, got {np.asarray(value).tolist()}")
+        raise ModelError(
+            f"{label}: armature must be one number or {model.nv} numbers (one per "
+            f"joint, kg m^2), each >= 0, got {np.asarray(value).tolist()}"
+        )
     return arr
 
 
@@ -418,23 +273,30 @@ def load_robot(
     (m/s^2; default (0, 0, -9.81)). ``armature`` (kg m^2, one number or one per joint after
     locking) is rotor inertia added to M's diagonal, on top of any the SRDF gives.
     """
-    src = _resolve(source)
-    model, q_ref, urdf = _build_model(src)
+    src = resolve_source(source)
+    model, q_ref, urdf = build_model_of(src)
     locks = list(locked_joints)
     if urdf.unlimited:
-        warnings.warn(f"{src.label}: joint(s) {', '.join(urdf.unlimited)} have no position "
-                      "limits in the URDF: treated as unlimited", stacklevel=2)
+        warnings.warn(
+            f"{src.label}: joint(s) {', '.join(urdf.unlimited)} have no position "
+            "limits in the URDF: treated as unlimited",
+            stacklevel=2,
+        )
     if chain is not None:
         off_chain, tip = chain_joints(model, chain, src.label)
         locks += [j for j in off_chain if j not in locks]
         frame = tip if frame is None else frame
     mimic = {j: m for j, m in urdf.mimic.items() if j not in locks and model.existJointName(j)}
     tree = len(tips(model)) > 1
-    model, q_ref = _lock(model, q_ref, locks + list(mimic), src.label)
+    model, q_ref = lock_joints(model, q_ref, locks + list(mimic), src.label)
     if mimic:
-        warnings.warn(f"{src.label}: " + ", ".join(f"'{j}' mimics '{m}'" for j, m in mimic.items())
-                      + ": locked at the reference position (iiobs's dynamics have no mimic "
-                      "constraint)", stacklevel=2)
+        warnings.warn(
+            f"{src.label}: "
+            + ", ".join(f"'{j}' mimics '{m}'" for j, m in mimic.items())
+            + ": locked at the reference position (iiobs's dynamics have no mimic "
+            "constraint)",
+            stacklevel=2,
+        )
     if model.nv == 0:
         raise ModelError(f"{src.label}: no movable joints (nothing to observe)")
     if armature is not None:
@@ -447,8 +309,11 @@ def load_robot(
     robot = Robot(model, src.name, src.urdf, q_ref, frame)
     if tree and frame is None and len(tips(model)) > 1:
         names = [robot.model.names[j] for j in tips(model)]
-        warnings.warn(f"{src.label} is a tree with {len(names)} branches (ending at joints "
-                      f"{', '.join(names[:6])}{' ...' if len(names) > 6 else ''}): it runs as a "
-                      f"whole, the human acting at '{robot.frame}'; --chain ROOT:TIP selects "
-                      "one arm and locks the rest", stacklevel=2)
+        warnings.warn(
+            f"{src.label} is a tree with {len(names)} branches (ending at joints "
+            f"{', '.join(names[:6])}{' ...' if len(names) > 6 else ''}): it runs as a "
+            f"whole, the human acting at '{robot.frame}'; --chain ROOT:TIP selects "
+            "one arm and locks the rest",
+            stacklevel=2,
+        )
     return robot

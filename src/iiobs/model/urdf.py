@@ -58,18 +58,24 @@ def read_urdf(path: Path) -> UrdfText:
     except ET.ParseError as exc:
         raise ModelError(f"{path}: malformed XML ({exc})") from None
     if root.tag != "robot":
-        hint = (" (an SDF file: convert it to URDF, e.g. with sdformat_urdf)"
-                if root.tag == "sdf" else "")
+        hint = (
+            " (an SDF file: convert it to URDF, e.g. with sdformat_urdf)"
+            if root.tag == "sdf"
+            else ""
+        )
         raise ModelError(f"{path}: not a URDF (root element <{root.tag}>, expected <robot>){hint}")
     out = UrdfText(path, text)
     links = [link.get("name", "") for link in root.findall("link")]
     for link in root.findall("link"):
         mass_el = link.find("inertial/mass")
-        mass = _number(None if mass_el is None else mass_el.get("value"),
-                       f"{path}: link '{link.get('name', '')}' mass")
+        mass = _number(
+            None if mass_el is None else mass_el.get("value"),
+            f"{path}: link '{link.get('name', '')}' mass",
+        )
         if mass is not None and not mass >= 0:
-            raise ModelError(f"{path}: link '{link.get('name', '')}' has mass {mass:g} kg; "
-                             "masses must be >= 0")
+            raise ModelError(
+                f"{path}: link '{link.get('name', '')}' has mass {mass:g} kg; masses must be >= 0"
+            )
     known = set(links)
     children: dict[str, str] = {}
     repaired = False
@@ -77,24 +83,29 @@ def read_urdf(path: Path) -> UrdfText:
         name, kind = joint.get("name", ""), joint.get("type", "")
         where = f"{path}: joint '{name}'"
         if kind not in JOINT_TYPES:
-            raise ModelError(f"{where} has type {kind!r}; URDF joint types are "
-                             f"{', '.join(JOINT_TYPES)}")
+            raise ModelError(
+                f"{where} has type {kind!r}; URDF joint types are {', '.join(JOINT_TYPES)}"
+            )
+        ends: dict[str, str] = {}
         for role in ("parent", "child"):
-            el = joint.find(role)
-            link = None if el is None else el.get("link")
-            if link is None:
+            element = joint.find(role)
+            end = None if element is None else element.get("link")
+            if end is None:
                 raise ModelError(f"{where} has no <{role} link=...>")
-            if link not in known:
-                raise ModelError(f"{where}: {role} link '{link}' is not defined in the file")
-        child = joint.find("child").get("link")
+            if end not in known:
+                raise ModelError(f"{where}: {role} link '{end}' is not defined in the file")
+            ends[role] = end
+        child = ends["child"]
         if child in children:
-            raise ModelError(f"{where}: link '{child}' is already the child of joint "
-                             f"'{children[child]}' (a URDF is a tree)")
+            raise ModelError(
+                f"{where}: link '{child}' is already the child of joint "
+                f"'{children[child]}' (a URDF is a tree)"
+            )
         children[child] = name
         axis = joint.find("axis")
         if kind not in ("fixed", "floating") and axis is not None:
             xyz = (axis.get("xyz") or "1 0 0").split()
-            values = [_number(v, f"{where} axis") for v in xyz]
+            values = np.array([_number(v, f"{where} axis") for v in xyz], float)
             if len(values) != 3 or not np.linalg.norm(values) > 0:
                 raise ModelError(f"{where} has axis {axis.get('xyz')!r}; give a nonzero 3-vector")
         mimic = joint.find("mimic")
@@ -104,9 +115,14 @@ def read_urdf(path: Path) -> UrdfText:
             repaired |= _check_limits(joint, where, out)
     roots = [link for link in links if link not in children]
     if len(roots) != 1:
-        what = "no root link (the joints form a loop)" if not roots else (
-            f"{len(roots)} root links ({', '.join(roots[:6])}): a URDF is one tree; join them "
-            "with a fixed joint, or keep one in its own file")
+        what = (
+            "no root link (the joints form a loop)"
+            if not roots
+            else (
+                f"{len(roots)} root links ({', '.join(roots[:6])}): a URDF is one tree; join them "
+                "with a fixed joint, or keep one in its own file"
+            )
+        )
         raise ModelError(f"{path}: {what}")
     if repaired:
         out.xml = ET.tostring(root, encoding="unicode")
@@ -122,8 +138,10 @@ def _check_limits(joint: ET.Element, where: str, out: UrdfText) -> bool:
         upper = _number(limit.get("upper"), f"{where} upper limit")
     if lower is not None and upper is not None:
         if lower > upper:
-            raise ModelError(f"{where}: lower limit {lower:g} is above upper limit {upper:g}; "
-                             "swap them in the URDF")
+            raise ModelError(
+                f"{where}: lower limit {lower:g} is above upper limit {upper:g}; "
+                "swap them in the URDF"
+            )
         return False
     # urdfdom refuses a missing <limit> and reads missing bounds as 0: mark the joint
     # unlimited, with finite placeholders for the parser (the loader sets +-inf after).
@@ -149,8 +167,11 @@ def build_model(urdf: UrdfText) -> pin.Model:
             os.dup2(saved, fd)
             os.close(saved)
         sink.seek(0)
-        printed = " ".join(line.strip() for line in sink.read().splitlines()
-                           if line.strip() and not line.strip().startswith("at line"))
+        printed = " ".join(
+            line.strip()
+            for line in sink.read().splitlines()
+            if line.strip() and not line.strip().startswith("at line")
+        )
     if model is None:
         reason = printed.removeprefix("Error:").strip() or " ".join(str(error).split())
         raise ModelError(f"{urdf.path}: Pinocchio could not build a model: {reason}")

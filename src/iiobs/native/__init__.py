@@ -14,8 +14,7 @@ import weakref
 from ..errors import EngineError
 from .lib import Library, Native, pointer
 
-__all__ = ["EngineError", "Library", "Native", "OwnHandle", "floor", "handle", "library",
-           "pointer"]
+__all__ = ["EngineError", "Library", "Native", "OwnHandle", "floor", "handle", "library", "pointer"]
 
 #: Set once per process by :func:`library`.
 _state: dict = {}
@@ -54,8 +53,13 @@ def _fingerprint(model) -> tuple:
     """What a caller may still change on a model after loading it (gravity, rotor inertia,
     link inertias, limits): a handle made before such a change is not reused."""
     inertias = tuple((i.mass, *i.lever, *i.inertia.flat) for i in model.inertias)
-    return (tuple(model.gravity.linear), tuple(model.armature), inertias,
-            tuple(model.lowerPositionLimit), tuple(model.upperPositionLimit))
+    return (
+        tuple(model.gravity.linear),
+        tuple(model.armature),
+        inertias,
+        tuple(model.lowerPositionLimit),
+        tuple(model.upperPositionLimit),
+    )
 
 
 def handle(model) -> int:
@@ -99,6 +103,7 @@ def floor(model, q, v, tau, frame: int, calls: int = 20000) -> dict[str, float]:
     lib = library()
     arrays = [np.ascontiguousarray(x, dtype=float) for x in (q, v, tau)]
     out = np.zeros(len(FLOOR_CALLS))
-    lib.floor(handle(model), *(a.ctypes.data for a in arrays), int(frame), int(calls),
-              out.ctypes.data)
+    lib.floor(
+        handle(model), *(a.ctypes.data for a in arrays), int(frame), int(calls), out.ctypes.data
+    )
     return dict(zip(FLOOR_CALLS, out.tolist()))

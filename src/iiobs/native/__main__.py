@@ -15,8 +15,10 @@ def main() -> int:
     except EngineError as exc:
         print(f"iiobs: {exc}", file=sys.stderr)
         return 2
-    print(f"iiobs: engine ready in {time.perf_counter() - start:.1f} s: {library_file()}",
-          file=sys.stderr)
+    print(
+        f"iiobs: engine ready in {time.perf_counter() - start:.1f} s: {library_file()}",
+        file=sys.stderr,
+    )
     return 0
 
 

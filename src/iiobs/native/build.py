@@ -22,8 +22,14 @@ from pathlib import Path
 
 HERE = Path(__file__).parent
 #: The library's sources: the engine (no Pinocchio headers) and two files of Pinocchio glue.
-SOURCES = ("components.cpp", "estimators.cpp", "run.cpp", "api.cpp", "pinocchio_calls.cpp",
-           "model_text.cpp")
+SOURCES = (
+    "components.cpp",
+    "estimators.cpp",
+    "run.cpp",
+    "api.cpp",
+    "pinocchio_calls.cpp",
+    "model_text.cpp",
+)
 ENGINE_HEADER = "engine.hpp"
 #: Sources that include Pinocchio (and need its flags and a few more seconds each).
 PINOCCHIO_SOURCES = ("pinocchio_calls.cpp", "model_text.cpp")
@@ -32,9 +38,13 @@ HEADER = dict.fromkeys(PINOCCHIO_SOURCES, "handle.hpp")
 
 # Pinocchio's joint variant needs more alternatives than Boost's preprocessed limits;
 # PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION links the library's own instances of the algorithms.
-_PINOCCHIO_FLAGS = ("-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", "-DBOOST_MPL_LIMIT_LIST_SIZE=30",
-                    "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30", "-DBOOST_FUSION_INVOKE_MAX_ARITY=12",
-                    "-DPINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION")
+_PINOCCHIO_FLAGS = (
+    "-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS",
+    "-DBOOST_MPL_LIMIT_LIST_SIZE=30",
+    "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30",
+    "-DBOOST_FUSION_INVOKE_MAX_ARITY=12",
+    "-DPINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION",
+)
 _FLAGS = ("-O2", "-DNDEBUG", "-std=c++17", "-fPIC", "-w")
 
 
@@ -52,8 +62,10 @@ def prefix() -> Path:
 def compiler() -> str:
     cxx = os.environ.get("CXX") or shutil.which("g++") or shutil.which("c++")
     if cxx is None:
-        raise BuildError("no C++ compiler (g++ or c++) on PATH: install one (Debian: apt-get "
-                         "install g++) to build iiobs's engine, once")
+        raise BuildError(
+            "no C++ compiler (g++ or c++) on PATH: install one (Debian: apt-get "
+            "install g++) to build iiobs's engine, once"
+        )
     return cxx
 
 
@@ -64,8 +76,7 @@ def _include_dirs() -> list[str]:
     for eigen in (root / "include" / "eigen3", Path("/usr/include/eigen3")):
         if (eigen / "Eigen" / "Core").is_file():
             return [str(root / "include"), str(eigen)]
-    raise BuildError("no Eigen headers (pip install cmeel-eigen, or apt-get install "
-                     "libeigen3-dev)")
+    raise BuildError("no Eigen headers (pip install cmeel-eigen, or apt-get install libeigen3-dev)")
 
 
 def cache_dir() -> Path:
@@ -92,8 +103,16 @@ def _digest(*parts: bytes) -> str:
 
 def _compile_command(cxx: str, source: str, output: Path, includes: list[str]) -> list[str]:
     extra = _PINOCCHIO_FLAGS if source in PINOCCHIO_SOURCES else ()
-    return [cxx, *_FLAGS, *extra, "-c", str(HERE / source), "-o", str(output),
-            *(f"-I{d}" for d in includes)]
+    return [
+        cxx,
+        *_FLAGS,
+        *extra,
+        "-c",
+        str(HERE / source),
+        "-o",
+        str(output),
+        *(f"-I{d}" for d in includes),
+    ]
 
 
 def _plan() -> tuple[str, list[tuple[str, Path]], Path]:
@@ -105,7 +124,9 @@ def _plan() -> tuple[str, list[tuple[str, Path]], Path]:
     for source in SOURCES:
         extra = _PINOCCHIO_FLAGS if source in PINOCCHIO_SOURCES else ()
         header = (HERE / HEADER.get(source, ENGINE_HEADER)).read_bytes()
-        key = _digest(ident, (HERE / source).read_bytes(), header, " ".join(_FLAGS + extra).encode())
+        key = _digest(
+            ident, (HERE / source).read_bytes(), header, " ".join(_FLAGS + extra).encode()
+        )
         objects.append((source, objdir / f"{Path(source).stem}_{key}.o"))
     library = cache_dir() / f"iiobs_engine_{_digest(*(o.name.encode() for _, o in objects))}.so"
     return cxx, objects, library
@@ -132,8 +153,11 @@ def build(verbose: bool = True) -> Path:
     todo = [(source, obj) for source, obj in objects if not obj.is_file()]
     start = time.perf_counter()
     if todo:
-        _say(f"iiobs: building the engine against Pinocchio (once, about a minute): "
-             f"{len(todo)} files on {os.cpu_count() or 1} cores", verbose)
+        _say(
+            f"iiobs: building the engine against Pinocchio (once, about a minute): "
+            f"{len(todo)} files on {os.cpu_count() or 1} cores",
+            verbose,
+        )
     # the Pinocchio files first: they take longest
     todo.sort(key=lambda item: item[0] not in PINOCCHIO_SOURCES)
     done = 0
@@ -143,12 +167,15 @@ def build(verbose: bool = True) -> Path:
         fd, tmp = tempfile.mkstemp(suffix=".o", dir=objdir)
         os.close(fd)
         try:
-            ran = subprocess.run(_compile_command(cxx, source, Path(tmp), includes),
-                                 capture_output=True, text=True)
+            ran = subprocess.run(
+                _compile_command(cxx, source, Path(tmp), includes), capture_output=True, text=True
+            )
             if ran.returncode != 0:
                 errors = [line for line in ran.stderr.splitlines() if "error" in line]
-                raise BuildError(f"compiling {source} failed: "
-                                 f"{(errors or ran.stderr.splitlines() or ['?'])[0][:300]}")
+                raise BuildError(
+                    f"compiling {source} failed: "
+                    f"{(errors or ran.stderr.splitlines() or ['?'])[0][:300]}"
+                )
             os.replace(tmp, obj)  # processes building at once never see half a file
         finally:
             if os.path.exists(tmp):
@@ -164,9 +191,20 @@ def build(verbose: bool = True) -> Path:
     fd, tmp = tempfile.mkstemp(suffix=".so", dir=path.parent)
     os.close(fd)
     try:
-        ran = subprocess.run([cxx, "-shared", *(str(o) for _, o in objects), "-o", tmp, f"-L{lib}",
-                              "-lpinocchio_default", "-lboost_serialization"],
-                             capture_output=True, text=True)
+        ran = subprocess.run(
+            [
+                cxx,
+                "-shared",
+                *(str(o) for _, o in objects),
+                "-o",
+                tmp,
+                f"-L{lib}",
+                "-lpinocchio_default",
+                "-lboost_serialization",
+            ],
+            capture_output=True,
+            text=True,
+        )
         if ran.returncode != 0:
             raise BuildError(f"linking the engine failed: {ran.stderr.strip()[:300]}")
         os.replace(tmp, path)

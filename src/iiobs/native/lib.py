@@ -9,6 +9,7 @@ from __future__ import annotations
 import ctypes
 import weakref
 from ctypes import POINTER, c_char_p, c_double, c_int, c_int64, c_void_p
+from typing import Any
 
 import numpy as np
 
@@ -77,7 +78,11 @@ class Library:
         for name, (restype, argtypes) in _SIGNATURES.items():
             fn = getattr(dll, name)
             fn.restype, fn.argtypes = restype, argtypes
-            setattr(self, name[len("iiobs_"):], fn)
+            setattr(self, name[len("iiobs_") :], fn)
+
+    def __getattr__(self, name: str) -> Any:
+        # the functions are set in __init__ from _SIGNATURES; this is reached only for others
+        raise AttributeError(f"the engine's library has no function iiobs_{name}")
 
     def text(self, fn, *args) -> str:
         """A string the library writes through a (buffer, capacity) pair at the end of args."""
@@ -113,8 +118,9 @@ class Native:
             arr = np.ascontiguousarray(np.atleast_1d(np.asarray(value, float)))
             code = self.lib.set(self.ptr, name.encode(), arr.ctypes.data, arr.size)
             if code == 1:
-                raise ConfigError(f"{self.type}: no parameter '{name}' (parameters: "
-                                 f"{self.names()})")
+                raise ConfigError(
+                    f"{self.type}: no parameter '{name}' (parameters: {self.names()})"
+                )
             if code == 2:
                 raise ConfigError(f"{self.type}: {name} has the wrong size ({arr.size})")
             if code == 3:

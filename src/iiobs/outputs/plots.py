@@ -10,8 +10,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..teleop.metrics import estimation_error  # noqa: E402
 from ..teleop import TeleopResult  # noqa: E402
+from ..teleop.metrics import estimation_error  # noqa: E402
 
 
 def _save(fig, path: Path, dpi: int = 120, rect=(0, 0, 1, 1)) -> Path:
@@ -30,16 +30,27 @@ def moving_joint(result: TeleopResult) -> int:
 def _shade_contact(ax, result: TeleopResult) -> None:
     c = result["contact"] > 0
     if c.any():
-        ax.fill_between(result.t, 0, 1, where=c, color="0.9", transform=ax.get_xaxis_transform(),
-                        label="slave in contact", zorder=0)
+        ax.fill_between(
+            result.t,
+            0,
+            1,
+            where=c,
+            color="0.9",
+            transform=ax.get_xaxis_transform(),
+            label="slave in contact",
+            zorder=0,
+        )
 
 
 def positions(runs: dict[str, TeleopResult], path: Path, joint: int, title: str) -> Path:
     """Figure 1: q_m and q_s of one joint, for each feedback; with several, only state
     feedback, the observer and finite differences (the others' curves lie on these)."""
     fig, ax = plt.subplots(figsize=(8, 4.5))
-    styles = {"state": ("C0", "C1", "-"), "observer": ("C2", "C3", "--"),
-              "finite_difference": ("C4", "C5", ":")}
+    styles = {
+        "state": ("C0", "C1", "-"),
+        "observer": ("C2", "C3", "--"),
+        "finite_difference": ("C4", "C5", ":"),
+    }
     first = next(iter(runs.values()))
     _shade_contact(ax, first)
     tag = {"state": "s", "observer": "o", "finite_difference": "fd"}
@@ -49,10 +60,22 @@ def positions(runs: dict[str, TeleopResult], path: Path, joint: int, title: str)
                 continue
             styles[name], tag[name] = ("C6", "C7", "-"), name[:3]
         cm, cs, ls = styles[name]
-        ax.plot(res.t, res["q_master"][:, joint], color=cm, ls=ls, lw=1.6,
-                label=f"master $q^{{{tag[name]}}}_{{m{joint + 1}}}$ ({name})")
-        ax.plot(res.t, res["q_slave"][:, joint], color=cs, ls=ls, lw=1.6,
-                label=f"slave $q^{{{tag[name]}}}_{{s{joint + 1}}}$ ({name})")
+        ax.plot(
+            res.t,
+            res["q_master"][:, joint],
+            color=cm,
+            ls=ls,
+            lw=1.6,
+            label=f"master $q^{{{tag[name]}}}_{{m{joint + 1}}}$ ({name})",
+        )
+        ax.plot(
+            res.t,
+            res["q_slave"][:, joint],
+            color=cs,
+            ls=ls,
+            lw=1.6,
+            label=f"slave $q^{{{tag[name]}}}_{{s{joint + 1}}}$ ({name})",
+        )
     ax.set_xlabel("time (s)")
     ax.set_ylabel(f"joint {joint + 1} position (rad)")
     ax.set_title(title)
@@ -66,14 +89,17 @@ def velocity_estimate(res: TeleopResult, side: str, path: Path, joint: int, titl
     x, xh = res[f"qd_{side}"][:, joint], res[f"xh_{side}"][:, joint]
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
     a1.plot(res.t, x, lw=2.2, color="C0", label=f"actual $x_{{{side[0]}{joint + 1}}}$")
-    a1.plot(res.t, xh, lw=1.2, ls="--", color="C3", label=f"estimate $\\hat x_{{{side[0]}{joint + 1}}}$")
+    a1.plot(
+        res.t, xh, lw=1.2, ls="--", color="C3", label=f"estimate $\\hat x_{{{side[0]}{joint + 1}}}$"
+    )
     a1.set_ylabel("velocity (rad/s)")
     a1.legend(fontsize=8)
     a1.grid(alpha=0.3)
     a1.set_title(title)
     err = np.abs(x - xh)
-    a2.semilogy(res.t, np.maximum(err, 1e-12), color="C2",
-                label=f"$|\\tilde x_{{{side[0]}{joint + 1}}}|$")
+    a2.semilogy(
+        res.t, np.maximum(err, 1e-12), color="C2", label=f"$|\\tilde x_{{{side[0]}{joint + 1}}}|$"
+    )
     a2.set_ylabel("|estimation error| (rad/s)")
     a2.set_xlabel("time (s)")
     a2.grid(alpha=0.3, which="both")
@@ -112,10 +138,24 @@ def run_figures(runs: dict[str, TeleopResult], out: Path, title: str) -> list[Pa
     est = runs.get("observer") or runs.get("finite_difference")
     if est is not None:
         label = est.info["feedback"]
-        paths.append(velocity_estimate(est, "master", out / "fig2_master_velocity.png", joint,
-                                       f"{title}: master, {label} feedback"))
-        paths.append(velocity_estimate(est, "slave", out / "fig3_slave_velocity.png", joint,
-                                       f"{title}: slave, {label} feedback"))
+        paths.append(
+            velocity_estimate(
+                est,
+                "master",
+                out / "fig2_master_velocity.png",
+                joint,
+                f"{title}: master, {label} feedback",
+            )
+        )
+        paths.append(
+            velocity_estimate(
+                est,
+                "slave",
+                out / "fig3_slave_velocity.png",
+                joint,
+                f"{title}: slave, {label} feedback",
+            )
+        )
     paths.append(delays_and_forces(first, out / "fig4_delays_forces.png", title))
     return paths
 
@@ -136,8 +176,9 @@ def estimation_errors(runs: dict[str, TeleopResult], path: Path, title: str) -> 
     return _save(fig, path, dpi=110)
 
 
-def compare_figures(per_arm: dict[str, dict[str, TeleopResult]], rows: list[dict],
-                    out: Path, suffix: str = "") -> list[Path]:
+def compare_figures(
+    per_arm: dict[str, dict[str, TeleopResult]], rows: list[dict], out: Path, suffix: str = ""
+) -> list[Path]:
     """Per arm: positions of the moving joint for the three runs, and estimation errors; and
     an overview across arms (synchronisation and estimation RMS per estimator). ``suffix`` ends
     every file's stem (one realism preset's figures beside another's)."""
@@ -146,10 +187,19 @@ def compare_figures(per_arm: dict[str, dict[str, TeleopResult]], rows: list[dict
         stem = label.replace("->", "_to_")
         first = runs["state"]
         joint = moving_joint(first)
-        paths.append(positions(runs, out / f"{stem}_positions{suffix}.png", joint,
-                               f"{label}{suffix}: joint {joint + 1}"))
-        paths.append(estimation_errors(runs, out / f"{stem}_estimation_error{suffix}.png",
-                                       f"{label}{suffix}"))
+        paths.append(
+            positions(
+                runs,
+                out / f"{stem}_positions{suffix}.png",
+                joint,
+                f"{label}{suffix}: joint {joint + 1}",
+            )
+        )
+        paths.append(
+            estimation_errors(
+                runs, out / f"{stem}_estimation_error{suffix}.png", f"{label}{suffix}"
+            )
+        )
     labels = list(per_arm)
     kinds = list(next(iter(per_arm.values())))
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(12, 4.5))
@@ -161,19 +211,34 @@ def compare_figures(per_arm: dict[str, dict[str, TeleopResult]], rows: list[dict
 
     for i, est in enumerate(kinds):
         offset = (i - (len(kinds) - 1) / 2) * width
-        a1.bar(x + offset, [value(lab, est, "sync_error_rms") for lab in labels], width,
-               label=est, color=f"C{i}")
+        a1.bar(
+            x + offset,
+            [value(lab, est, "sync_error_rms") for lab in labels],
+            width,
+            label=est,
+            color=f"C{i}",
+        )
         if est != "state":
-            a2.bar(x + offset, [value(lab, est, "est_error_rms") for lab in labels], width,
-                   label=est, color=f"C{i}")
-    for ax, ylabel in ((a1, "sync error RMS |q_m - q_s| (rad)"), (a2, "velocity error RMS (rad/s)")):
+            a2.bar(
+                x + offset,
+                [value(lab, est, "est_error_rms") for lab in labels],
+                width,
+                label=est,
+                color=f"C{i}",
+            )
+    for ax, ylabel in (
+        (a1, "sync error RMS |q_m - q_s| (rad)"),
+        (a2, "velocity error RMS (rad/s)"),
+    ):
         ax.set_xticks(x, labels, rotation=20, fontsize=8)
         ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3, axis="y")
         ax.legend(fontsize=8)
     a2.set_yscale("log")
-    fig.suptitle("velocity estimators in the loop, default scenarios"
-                 + (f", realism {suffix.lstrip('_')}" if suffix else ""))
+    fig.suptitle(
+        "velocity estimators in the loop, default scenarios"
+        + (f", realism {suffix.lstrip('_')}" if suffix else "")
+    )
     paths.append(_save(fig, out / f"overview{suffix}.png", dpi=110))
     return paths
 
@@ -185,22 +250,37 @@ def realism_overview(rows: list[dict], out: Path) -> Path:
     presets = list(dict.fromkeys(r["realism"] for r in rows))
     labels = list(dict.fromkeys(r["robot"] for r in rows))
     kinds = [k for k in dict.fromkeys(r["estimator"] for r in rows) if k != "state"]
-    fig, axes = plt.subplots(1, len(presets), figsize=(5.2 * len(presets), 4.8), sharey=True,
-                             squeeze=False)
+    fig, axes = plt.subplots(
+        1, len(presets), figsize=(5.2 * len(presets), 4.8), sharey=True, squeeze=False
+    )
     width = 0.8 / max(len(kinds), 1)
     x = np.arange(len(labels))
-    top = max(float(r["est_error_rms"]) for r in rows
-              if r["est_error_rms"] not in (None, "") and _stable(r))
+    top = max(
+        float(r["est_error_rms"])
+        for r in rows
+        if r["est_error_rms"] not in (None, "") and _stable(r)
+    )
     for ax, preset in zip(axes[0], presets):
         for i, est in enumerate(kinds):
-            found = {r["robot"]: r for r in rows
-                     if r["estimator"] == est and r["realism"] == preset}
+            found = {
+                r["robot"]: r for r in rows if r["estimator"] == est and r["realism"] == preset
+            }
             pos = x + (i - (len(kinds) - 1) / 2) * width
-            heights = [float(found[lab]["est_error_rms"]) if lab in found
-                       and _stable(found[lab]) else np.nan for lab in labels]
-            ax.bar(pos, heights, width, label=est, color=f"C{i + 1}",
-                   edgecolor="k" if est == "observer" else None,
-                   linewidth=1.2 if est == "observer" else 0)
+            heights = [
+                float(found[lab]["est_error_rms"])
+                if lab in found and _stable(found[lab])
+                else np.nan
+                for lab in labels
+            ]
+            ax.bar(
+                pos,
+                heights,
+                width,
+                label=est,
+                color=f"C{i + 1}",
+                edgecolor="k" if est == "observer" else None,
+                linewidth=1.2 if est == "observer" else 0,
+            )
             for p, lab in zip(pos, labels):
                 if lab in found and not _stable(found[lab]):
                     ax.plot(p, 2 * top, "x", color=f"C{i + 1}", markersize=9, mew=2)
@@ -210,10 +290,19 @@ def realism_overview(rows: list[dict], out: Path) -> Path:
         ax.grid(alpha=0.3, axis="y")
     axes[0][0].set_ylabel("velocity error RMS (rad/s)")
     handles, names = axes[0][0].get_legend_handles_labels()
-    fig.legend(handles, names, loc="lower center", ncol=len(kinds), fontsize=8, frameon=False,
-               bbox_to_anchor=(0.5, 0.0))
-    fig.suptitle("the paper's observer (outlined) against the baselines, each tuned in the "
-                 "loop: ideal and real conditions (x: diverged)")
+    fig.legend(
+        handles,
+        names,
+        loc="lower center",
+        ncol=len(kinds),
+        fontsize=8,
+        frameon=False,
+        bbox_to_anchor=(0.5, 0.0),
+    )
+    fig.suptitle(
+        "the paper's observer (outlined) against the baselines, each tuned in the "
+        "loop: ideal and real conditions (x: diverged)"
+    )
     return _save(fig, out / "findings.png", dpi=110, rect=(0, 0.07, 1, 1))
 
 

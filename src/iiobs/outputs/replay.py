@@ -45,23 +45,31 @@ class ReplayInfo:
     feedback: str
 
 
-def visual_model(robot: Robot, shapes: bool = False, package_dirs=()) -> tuple[pin.GeometryModel, str]:
+def visual_model(
+    robot: Robot, shapes: bool = False, package_dirs=()
+) -> tuple[pin.GeometryModel, str]:
     """The robot's visual geometry, and "meshes" or "shapes" (see the module's docstring).
     A mesh the URDF names but that cannot be found is an error naming it."""
     if not shapes:
         if _has_visuals(robot.urdf):
-            dirs = [*map(str, package_dirs), *[str(p) for p in robot.urdf.resolve().parents][:6],
-                    *filter(None, os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep))]
+            dirs = [
+                *map(str, package_dirs),
+                *[str(p) for p in robot.urdf.resolve().parents][:6],
+                *filter(None, os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep)),
+            ]
             try:
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
-                    geom = pin.buildGeomFromUrdf(robot.model, str(robot.urdf),
-                                                 pin.GeometryType.VISUAL, package_dirs=dirs)
+                    geom = pin.buildGeomFromUrdf(
+                        robot.model, str(robot.urdf), pin.GeometryType.VISUAL, package_dirs=dirs
+                    )
             except (ValueError, RuntimeError, OSError) as exc:
                 reason = " ".join(str(exc).split())
-                raise ConfigError(f"{robot.urdf}: a visual mesh cannot be found ({reason[:200]}); "
-                                 "give its package folder with --package-dir, or use --shapes "
-                                 "for shapes from the kinematic tree") from None
+                raise ConfigError(
+                    f"{robot.urdf}: a visual mesh cannot be found ({reason[:200]}); "
+                    "give its package folder with --package-dir, or use --shapes "
+                    "for shapes from the kinematic tree"
+                ) from None
             return geom, "meshes"
     return _shapes(robot), "shapes"
 
@@ -95,18 +103,31 @@ def _shapes(robot: Robot) -> pin.GeometryModel:
         inertia = model.inertias[j]
         if inertia.mass > 0:
             radius = 1.5 * scale * (inertia.mass / heaviest) ** (1 / 3)
-            add(f"mass_{j}", j, coal.Sphere(radius), pin.SE3(np.eye(3), inertia.lever),
-                [0.8, 0.5, 0.2, 1])
-        ends = [model.jointPlacements[c].translation for c in range(1, model.njoints)
-                if model.parents[c] == j]
+            add(
+                f"mass_{j}",
+                j,
+                coal.Sphere(radius),
+                pin.SE3(np.eye(3), inertia.lever),
+                [0.8, 0.5, 0.2, 1],
+            )
+        ends = [
+            model.jointPlacements[c].translation
+            for c in range(1, model.njoints)
+            if model.parents[c] == j
+        ]
         if not ends:  # a tip: up to its farthest frame (tool, end effector), else its COM
             tips = [f.placement.translation for f in model.frames if f.parentJoint == j]
             ends = [max(tips + [inertia.lever], key=np.linalg.norm)]
         for k, end in enumerate(ends):
             length = float(np.linalg.norm(end))
             if length > 1e-6:
-                add(f"link_{j}_{k}", j, coal.Cylinder(0.35 * scale, length),
-                    _segment(np.zeros(3), end), [0.7, 0.7, 0.75, 1])
+                add(
+                    f"link_{j}_{k}",
+                    j,
+                    coal.Cylinder(0.35 * scale, length),
+                    _segment(np.zeros(3), end),
+                    [0.7, 0.7, 0.75, 1],
+                )
     return geom
 
 
@@ -129,8 +150,15 @@ def _rotation_from(u: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def _reach(robot: Robot) -> float:
-    return float(sum(np.linalg.norm(robot.model.jointPlacements[j].translation)
-                     for j in range(1, robot.model.njoints))) or 1.0
+    return (
+        float(
+            sum(
+                np.linalg.norm(robot.model.jointPlacements[j].translation)
+                for j in range(1, robot.model.njoints)
+            )
+        )
+        or 1.0
+    )
 
 
 def find_log(run_dir: Path, feedback: str | None) -> tuple[str, Path]:
@@ -138,13 +166,16 @@ def find_log(run_dir: Path, feedback: str | None) -> tuple[str, Path]:
     if not run_dir.is_dir():
         raise ConfigError(f"{run_dir}: no such run folder")
     if not (run_dir / "scenario.json").is_file():
-        raise ConfigError(f"{run_dir}: no scenario.json: not a folder written by `iiobs run` "
-                         "(run it again with this version)")
+        raise ConfigError(
+            f"{run_dir}: no scenario.json: not a folder written by `iiobs run` "
+            "(run it again with this version)"
+        )
     logs = sorted(p.stem for p in run_dir.glob("*.npz"))
     if feedback is not None:
         if feedback not in logs:
-            raise ConfigError(f"{run_dir}: no {feedback}.npz (runs there: "
-                             f"{', '.join(logs) or 'none'})")
+            raise ConfigError(
+                f"{run_dir}: no {feedback}.npz (runs there: {', '.join(logs) or 'none'})"
+            )
         return feedback, run_dir / f"{feedback}.npz"
     if not logs:
         raise ConfigError(f"{run_dir}: no run logs (*.npz of `iiobs run`)")
@@ -152,9 +183,16 @@ def find_log(run_dir: Path, feedback: str | None) -> tuple[str, Path]:
     return name, run_dir / f"{name}.npz"
 
 
-def write_replay(run_dir: str | Path, out: str | Path | None = None, feedback: str | None = None,
-                 fps: float = 30.0, budget_mb: float = 20.0, shapes: bool = False,
-                 package_dirs=(), start: float = 0.0) -> ReplayInfo:
+def write_replay(
+    run_dir: str | Path,
+    out: str | Path | None = None,
+    feedback: str | None = None,
+    fps: float = 30.0,
+    budget_mb: float = 20.0,
+    shapes: bool = False,
+    package_dirs=(),
+    start: float = 0.0,
+) -> ReplayInfo:
     """Write ``replay.html`` (default: in ``run_dir``) for a run folder of ``iiobs run``.
 
     Frames are the log's samples at ``fps`` or fewer, from ``start`` (s; the page opens
@@ -170,8 +208,9 @@ def write_replay(run_dir: str | Path, out: str | Path | None = None, feedback: s
         raise ConfigError(f"fps and the size budget must be positive, got {fps}, {budget_mb}")
     name, log_path = find_log(run_dir, feedback)
     try:
-        scenario = parse_scenario(json.loads((run_dir / "scenario.json").read_text()),
-                                  str(run_dir / "scenario.json"))
+        scenario = parse_scenario(
+            json.loads((run_dir / "scenario.json").read_text()), str(run_dir / "scenario.json")
+        )
     except ValueError as exc:
         raise ConfigError(f"{run_dir / 'scenario.json'}: not JSON ({exc})") from None
     with warnings.catch_warnings():
@@ -181,8 +220,10 @@ def write_replay(run_dir: str | Path, out: str | Path | None = None, feedback: s
     for key in ("t", "q_master", "q_slave"):
         if key not in log:
             raise ConfigError(f"{log_path}: no '{key}' series (not a log of `iiobs run`)")
-    geoms = {role: visual_model(robot, shapes, package_dirs)
-             for role, robot in (("master", setup.master), ("slave", setup.slave))}
+    geoms = {
+        role: visual_model(robot, shapes, package_dirs)
+        for role, robot in (("master", setup.master), ("slave", setup.slave))
+    }
     t = log["t"]
     if not 0 <= start < t[-1]:
         raise ConfigError(f"--from {start:g} s is outside the run (0 to {t[-1]:g} s)")
@@ -197,16 +238,25 @@ def write_replay(run_dir: str | Path, out: str | Path | None = None, feedback: s
             break
         rate = max(1.0, rate * 0.9 * budget_mb / size)
     if size > budget_mb:
-        raise ConfigError(f"the replay takes {size:.1f} MB even at 1 frame/s (the meshes of "
-                         f"both robots), over the {budget_mb:g} MB budget: raise --budget-mb "
-                         "or use --shapes")
+        raise ConfigError(
+            f"the replay takes {size:.1f} MB even at 1 frame/s (the meshes of "
+            f"both robots), over the {budget_mb:g} MB budget: raise --budget-mb "
+            "or use --shapes"
+        )
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(html)
     except OSError as exc:
         raise ConfigError(f"{out}: cannot write ({exc.strerror or exc})") from None
-    return ReplayInfo(out, time.perf_counter() - began, len(_frame_indices(t, rate)), rate, size,
-                      geoms["master"][1], name)
+    return ReplayInfo(
+        out,
+        time.perf_counter() - began,
+        len(_frame_indices(t, rate)),
+        rate,
+        size,
+        geoms["master"][1],
+        name,
+    )
 
 
 def _frame_indices(t: np.ndarray, rate: float) -> np.ndarray:
@@ -263,13 +313,18 @@ def _meshcat_page(setup, log, t, rate, geoms, feedback) -> str:
                     robot = robots[role]
                     _place(frame, viz, robot, log[f"q_{role}"][row])
                 if axis is not None and "force_human" in log:
-                    force = float(np.asarray(log["force_human"][row]) @ axis) \
-                        if np.ndim(log["force_human"][row]) else float(log["force_human"][row])
+                    force = (
+                        float(np.asarray(log["force_human"][row]) @ axis)
+                        if np.ndim(log["force_human"][row])
+                        else float(log["force_human"][row])
+                    )
                     length = ARROW_SCALE * force
                     tip = setup.master.frame_position(log["q_master"][row]) + offsets["master"]
                     frame["human_force"].set_transform(
-                        _pose(_rotation_from(np.array([0.0, 1.0, 0.0]), axis),
-                              tip - axis * length / 2))
+                        _pose(
+                            _rotation_from(np.array([0.0, 1.0, 0.0]), axis), tip - axis * length / 2
+                        )
+                    )
                     frame["human_force"].set_property("scale", "vector3", [1.0, length, 1.0])
         vis.set_animation(anim, play=False, repetitions=1)
         html = vis.static_html()
@@ -279,15 +334,21 @@ def _meshcat_page(setup, log, t, rate, geoms, feedback) -> str:
         if proc is not None:
             proc.kill()
             proc.wait()
-    note = (f"{setup.scenario.name}: {setup.master.name} (left, master) / {setup.slave.name} "
-            f"(right, slave), {feedback} feedback, {t[0]:.1f} to {t[-1]:.1f} s at {rate:.3g} "
-            "frames/s; "
-            "Animations panel: play / pause / time")
+    note = (
+        f"{setup.scenario.name}: {setup.master.name} (left, master) / {setup.slave.name} "
+        f"(right, slave), {feedback} feedback, {t[0]:.1f} to {t[-1]:.1f} s at {rate:.3g} "
+        "frames/s; "
+        "Animations panel: play / pause / time"
+    )
     if geoms["master"][1] == "shapes" or geoms["slave"][1] == "shapes":
-        note += ("<br>Simple shapes from the kinematic tree (the URDF has no visual meshes, or "
-                 "--shapes): cylinders are links, grey spheres joints, orange spheres masses")
-    overlay = ('<div style="position:fixed;left:8px;bottom:8px;font:13px sans-serif;'
-               'background:rgba(255,255,255,0.8);padding:4px 8px;z-index:10">' + note + "</div>")
+        note += (
+            "<br>Simple shapes from the kinematic tree (the URDF has no visual meshes, or "
+            "--shapes): cylinders are links, grey spheres joints, orange spheres masses"
+        )
+    overlay = (
+        '<div style="position:fixed;left:8px;bottom:8px;font:13px sans-serif;'
+        'background:rgba(255,255,255,0.8);padding:4px 8px;z-index:10">' + note + "</div>"
+    )
     return html.replace("</body>", overlay + "</body>", 1)
 
 
@@ -305,18 +366,22 @@ def _static_scene(vis, g, setup, log, offsets, radius: float) -> None:
         normal = np.asarray(setup.wall.normal, float)
         point = np.asarray(setup.wall.point, float) + offsets["slave"]
         side = 0.4 * _reach(setup.slave)
-        vis["wall"].set_object(g.Box([side, 0.002, side]), g.MeshLambertMaterial(
-            color=WALL_COLOR, opacity=0.35, transparent=True))
+        vis["wall"].set_object(
+            g.Box([side, 0.002, side]),
+            g.MeshLambertMaterial(color=WALL_COLOR, opacity=0.35, transparent=True),
+        )
         vis["wall"].set_transform(_pose(_rotation_from(np.array([0.0, 1.0, 0.0]), normal), point))
     if setup.human is not None:
-        vis["human_force"].set_object(g.Cylinder(1.0, 0.012 * _reach(setup.master)), g.MeshLambertMaterial(
-            color=0x20A040))
+        vis["human_force"].set_object(
+            g.Cylinder(1.0, 0.012 * _reach(setup.master)), g.MeshLambertMaterial(color=0x20A040)
+        )
     for role, color in (("master", MASTER_COLOR), ("slave", SLAVE_COLOR)):
         key = f"ee_{role}"
         if key in log and log[key].ndim == 2 and log[key].shape[1] == 3:
             points = (log[key] + offsets[role]).T.astype(np.float32)
-            vis[f"trace_{role}"].set_object(g.Line(g.PointsGeometry(points),
-                                                   g.LineBasicMaterial(color=color)))
+            vis[f"trace_{role}"].set_object(
+                g.Line(g.PointsGeometry(points), g.LineBasicMaterial(color=color))
+            )
     # in front, a little to the master's side and above, far enough for the sphere of
     # ``radius`` to fit MeshCat's 75 degree field of view; the camera's own frame is
     # three.js's, y up: world (x, y, z) is (x, z, -y) there
@@ -332,19 +397,22 @@ def _framing(setup, log, offsets) -> tuple[np.ndarray, float]:
     points = []
     for role, robot in (("master", setup.master), ("slave", setup.slave)):
         data = robot.model.createData()
-        pin.forwardKinematics(robot.model, data,
-                              robot.configuration(np.asarray(log[f"q_{role}"][0], float)))
+        pin.forwardKinematics(
+            robot.model, data, robot.configuration(np.asarray(log[f"q_{role}"][0], float))
+        )
         points += [data.oMi[j].translation + offsets[role] for j in range(robot.model.njoints)]
         key = f"ee_{role}"
         if key in log and log[key].ndim == 2 and log[key].shape[1] == 3:
             points += list(log[key] + offsets[role])
     if setup.wall is not None:
         points.append(np.asarray(setup.wall.point, float) + offsets["slave"])
-    points = np.array(points)
-    low, high = points.min(axis=0), points.max(axis=0)
+    cloud = np.array(points)
+    low, high = cloud.min(axis=0), cloud.max(axis=0)
     center = (low + high) / 2
-    radius = max(float(np.linalg.norm(points - center, axis=1).max()),
-                 0.25 * max(_reach(setup.master), _reach(setup.slave)))
+    radius = max(
+        float(np.linalg.norm(cloud - center, axis=1).max()),
+        0.25 * max(_reach(setup.master), _reach(setup.slave)),
+    )
     return center, radius
 
 
@@ -360,8 +428,9 @@ def _pose(R: np.ndarray, p: np.ndarray) -> np.ndarray:
     return T
 
 
-def screenshot(page: str | Path, png: str | Path, width: int = 1200, height: int = 700,
-               wait_ms: int = 8000) -> Path:
+def screenshot(
+    page: str | Path, png: str | Path, width: int = 1200, height: int = 700, wait_ms: int = 8000
+) -> Path:
     """A PNG of ``page`` rendered by headless Chromium (software WebGL), after ``wait_ms`` of
     the page's time so that the scene is loaded."""
     import shutil
@@ -371,10 +440,18 @@ def screenshot(page: str | Path, png: str | Path, width: int = 1200, height: int
     if browser is None:
         raise ConfigError("no chromium on PATH (Debian: apt-get install chromium)")
     png = Path(png).resolve()
-    cmd = [browser, "--headless", "--no-sandbox", "--use-gl=swiftshader",
-           "--enable-unsafe-swiftshader", "--hide-scrollbars", f"--window-size={width},{height}",
-           f"--virtual-time-budget={wait_ms}", f"--screenshot={png}",
-           Path(page).resolve().as_uri()]
+    cmd = [
+        browser,
+        "--headless",
+        "--no-sandbox",
+        "--use-gl=swiftshader",
+        "--enable-unsafe-swiftshader",
+        "--hide-scrollbars",
+        f"--window-size={width},{height}",
+        f"--virtual-time-budget={wait_ms}",
+        f"--screenshot={png}",
+        Path(page).resolve().as_uri(),
+    ]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     if done.returncode != 0 or not png.is_file():
         raise ConfigError(f"chromium could not render {page}: {done.stderr.strip()[-200:]}")

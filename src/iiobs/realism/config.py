@@ -24,8 +24,14 @@ BLOCK = 2000
 
 #: Random streams of a seed: one per perturbed plant, sensor and channel, so that each draw
 #: is the same whatever else is switched on.
-_STREAMS = {"plant_master": 0, "plant_slave": 1, "sensor_master": 2, "sensor_slave": 3,
-            "channel_master": 4, "channel_slave": 5}
+_STREAMS = {
+    "plant_master": 0,
+    "plant_slave": 1,
+    "sensor_master": 2,
+    "sensor_slave": 3,
+    "channel_master": 4,
+    "channel_slave": 5,
+}
 
 
 def stream(seed: int, name: str) -> np.random.Generator:
@@ -43,8 +49,13 @@ def _rules_check(obj, rules: dict[str, tuple]) -> None:
 _NONNEG = (lambda v: is_num(v) and v >= 0, "a number >= 0")
 _PROB = (lambda v: is_num(v) and 0 <= v < 1, "a probability in [0, 1)")
 _FRACTION = (lambda v: is_num(v) and 0 <= v < 1, "a fraction in [0, 1)")
-_COEFF = (lambda v: (is_num(v) and v >= 0) or (isinstance(v, (list, tuple)) and len(v) > 0 and all(
-    is_num(x) and x >= 0 for x in v)), "a number >= 0 or a list of them (one per joint)")
+_COEFF = (
+    lambda v: (
+        (is_num(v) and v >= 0)
+        or (isinstance(v, (list, tuple)) and len(v) > 0 and all(is_num(x) and x >= 0 for x in v))
+    ),
+    "a number >= 0 or a list of them (one per joint)",
+)
 
 
 @dataclass(frozen=True)
@@ -74,13 +85,21 @@ class SensorSpec:
     drop_probability: float = 0.0
 
     def __post_init__(self) -> None:
-        _rules_check(self, {
-            "position_step": _NONNEG, "counts_per_rev": _NONNEG, "position_noise": _NONNEG,
-            "torque_scale_error": _FRACTION, "torque_bias": _NONNEG, "torque_noise": _NONNEG,
-            "timing_jitter": _NONNEG,
-            "timestamps": (lambda v: v in ("nominal", "measured"), "'nominal' or 'measured'"),
-            "stale_probability": _PROB, "drop_probability": _PROB,
-        })
+        _rules_check(
+            self,
+            {
+                "position_step": _NONNEG,
+                "counts_per_rev": _NONNEG,
+                "position_noise": _NONNEG,
+                "torque_scale_error": _FRACTION,
+                "torque_bias": _NONNEG,
+                "torque_noise": _NONNEG,
+                "timing_jitter": _NONNEG,
+                "timestamps": (lambda v: v in ("nominal", "measured"), "'nominal' or 'measured'"),
+                "stale_probability": _PROB,
+                "drop_probability": _PROB,
+            },
+        )
         if self.position_step > 0 and self.counts_per_rev > 0:
             raise ConfigError(f"{self.LABEL} give position_step or counts_per_rev, not both")
         if self.stale_probability + self.drop_probability >= 1:
@@ -112,17 +131,24 @@ class FrictionSpec:
     smoothing_velocity: float = 0.05
 
     def __post_init__(self) -> None:
-        _rules_check(self, {
-            "scale": (lambda v: v in ("absolute", "inertia"), "'absolute' or 'inertia'"),
-            "viscous": _COEFF, "coulomb": _COEFF, "stiction": _COEFF,
-            "stribeck_velocity": (lambda v: is_num(v) and v > 0, "a number > 0 (rad/s)"),
-            "smoothing_velocity": (lambda v: is_num(v) and v > 0, "a number > 0 (rad/s)"),
-        })
+        _rules_check(
+            self,
+            {
+                "scale": (lambda v: v in ("absolute", "inertia"), "'absolute' or 'inertia'"),
+                "viscous": _COEFF,
+                "coulomb": _COEFF,
+                "stiction": _COEFF,
+                "stribeck_velocity": (lambda v: is_num(v) and v > 0, "a number > 0 (rad/s)"),
+                "smoothing_velocity": (lambda v: is_num(v) and v > 0, "a number > 0 (rad/s)"),
+            },
+        )
 
     @property
     def is_zero(self) -> bool:
-        return all(not any(c) if isinstance(c, (list, tuple)) else c == 0
-                   for c in (self.viscous, self.coulomb, self.stiction))
+        return all(
+            not any(c) if isinstance(c, (list, tuple)) else c == 0
+            for c in (self.viscous, self.coulomb, self.stiction)
+        )
 
 
 @dataclass(frozen=True)
@@ -141,12 +167,21 @@ class PlantSpec:
     payload_frame: str | None = None
 
     def __post_init__(self) -> None:
-        _rules_check(self, {
-            "inertia_error": _FRACTION, "payload_mass": _NONNEG, "payload_fraction": _NONNEG,
-            "payload_com": (lambda v: isinstance(v, (list, tuple)) and len(v) == 3
-                            and all(is_num(x) for x in v), "a 3-vector (m)"),
-            "payload_frame": (lambda v: v is None or isinstance(v, str), "a frame name"),
-        })
+        _rules_check(
+            self,
+            {
+                "inertia_error": _FRACTION,
+                "payload_mass": _NONNEG,
+                "payload_fraction": _NONNEG,
+                "payload_com": (
+                    lambda v: (
+                        isinstance(v, (list, tuple)) and len(v) == 3 and all(is_num(x) for x in v)
+                    ),
+                    "a 3-vector (m)",
+                ),
+                "payload_frame": (lambda v: v is None or isinstance(v, str), "a frame name"),
+            },
+        )
         object.__setattr__(self, "payload_com", tuple(float(x) for x in self.payload_com))
         if self.payload_mass > 0 and self.payload_fraction > 0:
             raise ConfigError(f"{self.LABEL} give payload_mass or payload_fraction, not both")
@@ -169,13 +204,19 @@ class ChannelSpec:
     jitter: float = 0.0
 
     def __post_init__(self) -> None:
-        _rules_check(self, {
-            "loss": _PROB, "jitter": _NONNEG,
-            "burst": (lambda v: is_num(v) and v >= 1, "a number >= 1 (packets)"),
-        })
+        _rules_check(
+            self,
+            {
+                "loss": _PROB,
+                "jitter": _NONNEG,
+                "burst": (lambda v: is_num(v) and v >= 1, "a number >= 1 (packets)"),
+            },
+        )
         if self.burst > 1 and self.loss / (1 - self.loss) > self.burst:
-            raise ConfigError(f"{self.LABEL} loss {self.loss} needs bursts of at least "
-                             f"{self.loss / (1 - self.loss):.3g} packets, got {self.burst}")
+            raise ConfigError(
+                f"{self.LABEL} loss {self.loss} needs bursts of at least "
+                f"{self.loss / (1 - self.loss):.3g} packets, got {self.burst}"
+            )
 
     @property
     def is_ideal(self) -> bool:
@@ -199,15 +240,25 @@ class Realism:
     def __post_init__(self) -> None:
         if not (isinstance(self.seed, int) and not isinstance(self.seed, bool) and self.seed >= 0):
             raise ConfigError(f"[realism] seed must be an integer >= 0, got {self.seed!r}")
-        if not (self.model_friction is None or self.model_friction == "plant"
-                or isinstance(self.model_friction, FrictionSpec)):
-            raise ConfigError("[realism] model_friction must be 'none', 'plant' or a friction "
-                             f"table, got {self.model_friction!r}")
+        if not (
+            self.model_friction is None
+            or self.model_friction == "plant"
+            or isinstance(self.model_friction, FrictionSpec)
+        ):
+            raise ConfigError(
+                "[realism] model_friction must be 'none', 'plant' or a friction "
+                f"table, got {self.model_friction!r}"
+            )
 
     @property
     def is_ideal(self) -> bool:
-        return (self.sensor.is_ideal and self.plant.is_ideal and self.friction.is_zero
-                and self.channel.is_ideal and self.model_friction is None)
+        return (
+            self.sensor.is_ideal
+            and self.plant.is_ideal
+            and self.friction.is_zero
+            and self.channel.is_ideal
+            and self.model_friction is None
+        )
 
     def as_dict(self) -> dict:
         out = asdict(self)
@@ -220,36 +271,60 @@ class Realism:
 PRESETS: dict[str, dict[str, dict]] = {
     "ideal": {},
     "typical": {
-        "sensor": {"counts_per_rev": 2.0**18, "torque_scale_error": 0.02, "torque_noise": 0.05,
-                   "timing_jitter": 2e-5},
-        "plant": {"inertia_error": 0.10, "payload_fraction": 0.05,
-                  "payload_com": [0.0, 0.0, 0.05]},
-        "friction": {"scale": "inertia", "viscous": 0.2, "coulomb": 0.2,
-                     "smoothing_velocity": 0.05},
+        "sensor": {
+            "counts_per_rev": 2.0**18,
+            "torque_scale_error": 0.02,
+            "torque_noise": 0.05,
+            "timing_jitter": 2e-5,
+        },
+        "plant": {"inertia_error": 0.10, "payload_fraction": 0.05, "payload_com": [0.0, 0.0, 0.05]},
+        "friction": {
+            "scale": "inertia",
+            "viscous": 0.2,
+            "coulomb": 0.2,
+            "smoothing_velocity": 0.05,
+        },
         "channel": {"loss": 0.01, "burst": 3.0, "jitter": 5e-4},
     },
     "harsh": {
-        "sensor": {"position_noise": 1e-4, "torque_scale_error": 0.05, "torque_bias": 0.2,
-                   "torque_noise": 0.1, "timing_jitter": 1.3e-4, "timestamps": "measured",
-                   "stale_probability": 0.06, "drop_probability": 0.001},
-        "plant": {"inertia_error": 0.30, "payload_fraction": 0.05,
-                  "payload_com": [0.0, 0.0, 0.05]},
-        "friction": {"scale": "inertia", "viscous": 0.5, "coulomb": 0.5, "stiction": 0.3,
-                     "stribeck_velocity": 0.1, "smoothing_velocity": 0.05},
+        "sensor": {
+            "position_noise": 1e-4,
+            "torque_scale_error": 0.05,
+            "torque_bias": 0.2,
+            "torque_noise": 0.1,
+            "timing_jitter": 1.3e-4,
+            "timestamps": "measured",
+            "stale_probability": 0.06,
+            "drop_probability": 0.001,
+        },
+        "plant": {"inertia_error": 0.30, "payload_fraction": 0.05, "payload_com": [0.0, 0.0, 0.05]},
+        "friction": {
+            "scale": "inertia",
+            "viscous": 0.5,
+            "coulomb": 0.5,
+            "stiction": 0.3,
+            "stribeck_velocity": 0.1,
+            "smoothing_velocity": 0.05,
+        },
         "channel": {"loss": 0.05, "burst": 5.0, "jitter": 2e-3},
     },
 }
 
-_SECTIONS = {"sensor": SensorSpec, "plant": PlantSpec, "friction": FrictionSpec,
-             "channel": ChannelSpec}
+_SECTIONS = {
+    "sensor": SensorSpec,
+    "plant": PlantSpec,
+    "friction": FrictionSpec,
+    "channel": ChannelSpec,
+}
 
 
 def _build(cls, table: dict, where: str, source: str):
     names = [f.name for f in fields(cls)]
     unknown = sorted(set(table) - set(names))
     if unknown:
-        raise ConfigError(f"{source}: unknown key '{unknown[0]}' in [{where}] "
-                         f"(allowed: {', '.join(names)})")
+        raise ConfigError(
+            f"{source}: unknown key '{unknown[0]}' in [{where}] (allowed: {', '.join(names)})"
+        )
     try:
         return cls(**table)
     except IiobsError as exc:
@@ -262,14 +337,17 @@ def realism_from_table(table: dict | None, source: str = "realism") -> Realism:
     table = dict(table or {})
     preset = table.pop("preset", "ideal")
     if preset not in PRESETS:
-        raise ConfigError(f"{source}: unknown realism preset '{preset}' (choose from "
-                         f"{', '.join(PRESET_NAMES)})")
+        raise ConfigError(
+            f"{source}: unknown realism preset '{preset}' (choose from {', '.join(PRESET_NAMES)})"
+        )
     base = PRESETS[preset]
     allowed = {"seed", "model_friction", *_SECTIONS}
     unknown = sorted(set(table) - allowed)
     if unknown:
-        raise ConfigError(f"{source}: unknown key '{unknown[0]}' in [realism] "
-                         f"(allowed: preset, {', '.join(sorted(allowed))})")
+        raise ConfigError(
+            f"{source}: unknown key '{unknown[0]}' in [realism] "
+            f"(allowed: preset, {', '.join(sorted(allowed))})"
+        )
     parts = {}
     for name, cls in _SECTIONS.items():
         given = table.get(name, {})
@@ -282,11 +360,12 @@ def realism_from_table(table: dict | None, source: str = "realism") -> Realism:
     elif mf == "none":
         mf = None
     elif mf != "plant":
-        raise ConfigError(f"{source}: [realism] model_friction = {mf!r} must be 'none', 'plant' "
-                         "or a friction table")
+        raise ConfigError(
+            f"{source}: [realism] model_friction = {mf!r} must be 'none', 'plant' "
+            "or a friction table"
+        )
     seed = table.get("seed", 0)
     try:
         return Realism(preset=preset, seed=seed, model_friction=mf, **parts)
     except IiobsError as exc:
         raise ConfigError(f"{source}: {exc}") from None
-

@@ -35,18 +35,25 @@ def perturbed_plant(robot: Robot, spec: PlantSpec, rng: np.random.Generator) -> 
     for j in range(1, model.njoints):
         a, b = rng.uniform(1 - e, 1 + e, 2)
         inertia = model.inertias[j]
-        model.inertias[j] = pin.Inertia(a * inertia.mass, inertia.lever.copy(),
-                                        b * inertia.inertia.copy())
+        model.inertias[j] = pin.Inertia(
+            a * inertia.mass, inertia.lever.copy(), b * inertia.inertia.copy()
+        )
     mass = spec.payload_mass or spec.payload_fraction * arm_mass(robot)
     if mass > 0:
         frame = spec.payload_frame or robot.frame
         fid = robot.frame_id(frame)
         f = model.frames[fid]
-        payload = pin.Inertia(mass, np.array(spec.payload_com),
-                              0.4 * mass * PAYLOAD_RADIUS**2 * np.eye(3))
+        payload = pin.Inertia(
+            mass, np.array(spec.payload_com), 0.4 * mass * PAYLOAD_RADIUS**2 * np.eye(3)
+        )
         model.inertias[f.parentJoint] += f.placement.act(payload)
-    plant = Robot(model, f"{robot.name} (plant)", robot.urdf,
-                  robot.configuration(robot.q_reference), frame=robot.frame)
+    plant = Robot(
+        model,
+        f"{robot.name} (plant)",
+        robot.urdf,
+        robot.configuration(robot.q_reference),
+        frame=robot.frame,
+    )
     if not np.all(np.linalg.eigvalsh(plant.mass_matrix(robot.q_reference)) > 0):
         raise ModelError(f"{robot.name}: the perturbed plant's M(q) is not positive definite")
     return plant
@@ -56,8 +63,15 @@ def resolve_friction(spec: FrictionSpec, robot: Robot, who: str) -> FrictionMode
     """The :class:`FrictionModel` of ``spec`` for ``robot`` (None when it is zero)."""
     if spec.is_zero:
         return None
-    model = FrictionModel.create(robot.nv, spec.viscous, spec.coulomb, spec.stiction,
-                                 spec.stribeck_velocity, spec.smoothing_velocity, who=who)
+    model = FrictionModel.create(
+        robot.nv,
+        spec.viscous,
+        spec.coulomb,
+        spec.stiction,
+        spec.stribeck_velocity,
+        spec.smoothing_velocity,
+        who=who,
+    )
     if spec.scale == "inertia":
         model = model.scaled(np.diag(robot.mass_matrix(robot.q_reference)))
     return model

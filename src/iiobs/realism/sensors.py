@@ -25,19 +25,26 @@ class JointSensor:
     :meth:`torque` measures the torque applied over the interval that starts there.
     """
 
-    def __init__(self, spec: SensorSpec, nv: int, control_dt: float,
-                 rng: np.random.Generator) -> None:
+    def __init__(
+        self, spec: SensorSpec, nv: int, control_dt: float, rng: np.random.Generator
+    ) -> None:
         self.spec, self.nv, self.control_dt = spec, int(nv), float(control_dt)
         self._rng = rng
         self.scale = 1.0 + rng.uniform(-spec.torque_scale_error, spec.torque_scale_error, nv)
         self.bias = rng.uniform(-spec.torque_bias, spec.torque_bias, nv)
         self.native = Native("sensor", self.nv)
-        self.native.set(quantum=spec.step, position_noise=spec.position_noise,
-                        torque_noise=spec.torque_noise, timing_jitter=spec.timing_jitter,
-                        measured=float(spec.timestamps == "measured"),
-                        p_drop=spec.drop_probability,
-                        p_miss=spec.drop_probability + spec.stale_probability,
-                        control_dt=self.control_dt, scale=self.scale, bias=self.bias)
+        self.native.set(
+            quantum=spec.step,
+            position_noise=spec.position_noise,
+            torque_noise=spec.torque_noise,
+            timing_jitter=spec.timing_jitter,
+            measured=float(spec.timestamps == "measured"),
+            p_drop=spec.drop_probability,
+            p_miss=spec.drop_probability + spec.stale_probability,
+            control_dt=self.control_dt,
+            scale=self.scale,
+            bias=self.bias,
+        )
         self._lib = self.native.lib
         self._row = self._rows = 0
         # inputs are copied into these (a pointer taken from numpy costs more than a reading)
@@ -81,8 +88,9 @@ class JointSensor:
         since the last delivered sample as the estimator is told it, or None if this sample is
         dropped (:attr:`y` keeps the previous reading)."""
         self._state(q, v)
-        dt = self._lib.sensor_read(self.native.ptr, float(t), self._q_ptr, self._v_ptr,
-                                   self._next_row())
+        dt = self._lib.sensor_read(
+            self.native.ptr, float(t), self._q_ptr, self._v_ptr, self._next_row()
+        )
         return None if math.isnan(dt) else dt
 
     def torque(self, u: np.ndarray) -> np.ndarray:
@@ -106,7 +114,12 @@ class JointSensor:
     def stats(self) -> dict:
         samples, stale, dropped = self.samples, self.stale, self.dropped
         total = samples + dropped
-        return {"samples": samples, "stale": stale, "dropped": dropped,
-                "stale_fraction": stale / total if total else 0.0,
-                "dropped_fraction": dropped / total if total else 0.0,
-                "torque_scale": self.scale.tolist(), "torque_bias": self.bias.tolist()}
+        return {
+            "samples": samples,
+            "stale": stale,
+            "dropped": dropped,
+            "stale_fraction": stale / total if total else 0.0,
+            "dropped_fraction": dropped / total if total else 0.0,
+            "torque_scale": self.scale.tolist(),
+            "torque_bias": self.bias.tolist(),
+        }

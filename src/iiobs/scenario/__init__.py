@@ -4,14 +4,54 @@
 
 from .knobs import load_tuned, tuned_document, tuned_knobs
 from .runs import BATCH_LOG_BYTES, PreparedRun, prepare_run, run_prepared, simulate
-from .setup import (Setup, make_delay, mobility_axis, model_friction, observer_parameters,
-                    resolve, vector_or_default)
-from .spec import (DELAY_SCHEMA, FEEDBACKS, SCENARIO_DIR, SCHEMA, Scenario, arm_scenario,
-                   load_scenario, paper_scenario, parse_knobs, parse_scenario, scenario_data)
+from .setup import (
+    Setup,
+    make_delay,
+    mobility_axis,
+    model_friction,
+    observer_parameters,
+    resolve,
+    vector_or_default,
+)
+from .spec import (
+    DELAY_SCHEMA,
+    FEEDBACKS,
+    SCENARIO_DIR,
+    SCHEMA,
+    Scenario,
+    arm_scenario,
+    load_scenario,
+    paper_scenario,
+    parse_knobs,
+    parse_scenario,
+    scenario_data,
+)
 
-__all__ = ["BATCH_LOG_BYTES", "DELAY_SCHEMA", "FEEDBACKS", "SCENARIO_DIR", "SCHEMA",
-           "PreparedRun", "Scenario", "Setup", "arm_scenario", "load_scenario", "load_tuned",
-           "make_delay", "mobility_axis", "model_friction", "observer_parameters",
-           "paper_scenario", "parse_knobs", "parse_scenario", "prepare_run", "resolve",
-           "run_prepared", "scenario_data", "simulate", "tuned_document", "tuned_knobs",
-           "vector_or_default"]
+__all__ = [
+    "BATCH_LOG_BYTES",
+    "DELAY_SCHEMA",
+    "FEEDBACKS",
+    "SCENARIO_DIR",
+    "SCHEMA",
+    "PreparedRun",
+    "Scenario",
+    "Setup",
+    "arm_scenario",
+    "load_scenario",
+    "load_tuned",
+    "make_delay",
+    "mobility_axis",
+    "model_friction",
+    "observer_parameters",
+    "paper_scenario",
+    "parse_knobs",
+    "parse_scenario",
+    "prepare_run",
+    "resolve",
+    "run_prepared",
+    "scenario_data",
+    "simulate",
+    "tuned_document",
+    "tuned_knobs",
+    "vector_or_default",
+]

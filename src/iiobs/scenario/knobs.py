@@ -12,16 +12,18 @@ from .spec import Scenario, parse_knobs
 
 def tuned_document(tuned: dict, source: dict) -> dict:
     """The document of tuned knobs (``{name: Tuned}``) and where they were tuned."""
-    return {"source": source, "knobs": {n: t.knobs for n, t in tuned.items()},
-            "train_rms": {n: t.rms for n, t in tuned.items()},
-            "evaluations": {n: t.evaluations for n, t in tuned.items()}}
+    return {
+        "source": source,
+        "knobs": {n: t.knobs for n, t in tuned.items()},
+        "train_rms": {n: t.rms for n, t in tuned.items()},
+        "evaluations": {n: t.evaluations for n, t in tuned.items()},
+    }
 
 
 def load_tuned(path: str | Path) -> dict:
     """A tuned-settings file written by ``iiobs tune`` (its knobs checked by the scenario)."""
     doc = read_json_object(path, "tuned-settings file")
-    if not (isinstance(doc.get("knobs"), dict)
-            and isinstance(doc.get("source"), dict)):
+    if not (isinstance(doc.get("knobs"), dict) and isinstance(doc.get("source"), dict)):
         raise ConfigError(f"{path}: not a tuned-settings file (needs 'source' and 'knobs')")
     return doc
 
@@ -32,10 +34,15 @@ def tuned_knobs(doc: dict, where: str, scenario: Scenario) -> dict:
     src = doc["source"]
     realism = scenario.realism
     trained = src.get("seeds", [src.get("seed")])
-    if (src.get("kind") == "run" and realism.seed in trained
-            and src.get("realism") == realism.preset
-            and src.get("master") == Path(scenario["robots"]["master"]).stem):
-        raise ConfigError(f"{where}: tuned on {src['master']} under {src['realism']} with seeds "
-                          f"{', '.join(map(str, trained))}, which include {realism.seed}; "
-                          "evaluate on another --seed")
+    if (
+        src.get("kind") == "run"
+        and realism.seed in trained
+        and src.get("realism") == realism.preset
+        and src.get("master") == Path(scenario["robots"]["master"]).stem
+    ):
+        raise ConfigError(
+            f"{where}: tuned on {src['master']} under {src['realism']} with seeds "
+            f"{', '.join(map(str, trained))}, which include {realism.seed}; "
+            "evaluate on another --seed"
+        )
     return parse_knobs(doc["knobs"], where)

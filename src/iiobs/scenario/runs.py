@@ -13,8 +13,9 @@ from ..estimators import KINDS, build
 from ..model.robot import Robot
 from ..teleop import RunPlan, Teleoperator, TeleopResult
 from ..teleop.metrics import run_metrics
-from .setup import Setup, vector_or_default, model_friction, observer_parameters
+from .setup import Setup, model_friction, observer_parameters, vector_or_default
 from .spec import FEEDBACKS
+
 
 def _estimator(name: str, robot: Robot, setup: Setup, side: str):
     kind = KINDS.get(name)
@@ -22,8 +23,14 @@ def _estimator(name: str, robot: Robot, setup: Setup, side: str):
         raise ConfigError(f"unknown feedback '{name}' (choose from {', '.join(FEEDBACKS)})")
     sc = setup.scenario
     observer = observer_parameters(setup, side) if kind.observer else None
-    est = build(name, robot, sc.knobs.get(name, {}), observer, rate_hz=sc["control"]["rate_hz"],
-                friction=model_friction(sc.realism, robot, f"{side} {robot.name}"))
+    est = build(
+        name,
+        robot,
+        sc.knobs.get(name, {}),
+        observer,
+        rate_hz=sc["control"]["rate_hz"],
+        friction=model_friction(sc.realism, robot, f"{side} {robot.name}"),
+    )
     if observer is None:
         return est, {}
     ob = sc["observer"]
@@ -50,20 +57,41 @@ def prepare_run(setup: Setup, feedback: str, duration: float | None = None) -> P
     sc = setup.scenario
     est_m, init_m = _estimator(feedback, setup.master, setup, "master")
     est_s, init_s = _estimator(feedback, setup.slave, setup, "slave")
-    tele = Teleoperator(setup.master, setup.slave, est_m, est_s, setup.gains, setup.delay_master,
-                        setup.delay_slave, setup.human, setup.wall,
-                        measure_interaction=sc["observer"]["measure_interaction"],
-                        realism=sc.realism)
+    tele = Teleoperator(
+        setup.master,
+        setup.slave,
+        est_m,
+        est_s,
+        setup.gains,
+        setup.delay_master,
+        setup.delay_slave,
+        setup.human,
+        setup.wall,
+        measure_interaction=sc["observer"]["measure_interaction"],
+        realism=sc.realism,
+    )
     if not tele.gain_check.satisfied:
-        warnings.warn(f"{sc.name}: gains violate Eq. 14 ({tele.gain_check.describe()}); "
-                      "stability is not guaranteed", stacklevel=2)
+        warnings.warn(
+            f"{sc.name}: gains violate Eq. 14 ({tele.gain_check.describe()}); "
+            "stability is not guaranteed",
+            stacklevel=2,
+        )
     ctl = sc["control"]
-    plan = tele.plan(duration if duration is not None else sc[""]["duration"],
-                     1.0 / ctl["rate_hz"], None if ctl["plant_dt"] == "auto" else ctl["plant_dt"],
-                     ctl["log_every"], ctl["integrator"])
-    initial = {"q0_master": setup.q0_master, "q0_slave": setup.q0_slave,
-               "v0_master": setup.v0_master, "v0_slave": setup.v0_slave,
-               "init_master": init_m, "init_slave": init_s}
+    plan = tele.plan(
+        duration if duration is not None else sc[""]["duration"],
+        1.0 / ctl["rate_hz"],
+        None if ctl["plant_dt"] == "auto" else ctl["plant_dt"],
+        ctl["log_every"],
+        ctl["integrator"],
+    )
+    initial = {
+        "q0_master": setup.q0_master,
+        "q0_slave": setup.q0_slave,
+        "v0_master": setup.v0_master,
+        "v0_slave": setup.v0_slave,
+        "init_master": init_m,
+        "init_slave": init_s,
+    }
     return PreparedRun(setup, feedback, tele, plan, initial, f"{sc.name} [{feedback}]")
 
 
@@ -75,7 +103,8 @@ BATCH_LOG_BYTES = 1 << 29
 def run_prepared(runs: list[PreparedRun], progress: bool = False) -> list[TeleopResult]:
     """Run ``runs``: those of one timing in shared calls of the engine (each with the result
     it gets alone). Results in the order of ``runs``."""
-    from ..teleop.engine import log_bytes, simulate as run_engine
+    from ..teleop.engine import log_bytes
+    from ..teleop.engine import simulate as run_engine
 
     results: list[TeleopResult | None] = [None] * len(runs)
     groups: dict[RunPlan, list[int]] = {}
@@ -84,22 +113,28 @@ def run_prepared(runs: list[PreparedRun], progress: bool = False) -> list[Teleop
     for plan, members in groups.items():
         size = max(1, BATCH_LOG_BYTES // log_bytes(plan, max(runs[i].tele.nv for i in members)))
         for first in range(0, len(members), size):
-            batch = members[first:first + size]
+            batch = members[first : first + size]
             starts = [runs[i].tele.start(**runs[i].initial) for i in batch]
             label = runs[batch[0]].label if len(batch) == 1 else f"{len(batch)} runs"
             done = run_engine([runs[i].tele for i in batch], plan, starts, progress, label)
             for i, result in zip(batch, done):
                 results[i] = result
-    for run, result in zip(runs, results):
+    done_results = [r for r in results if r is not None]
+    assert len(done_results) == len(runs)  # every group ran
+    for run, result in zip(runs, done_results):
         sc = run.setup.scenario
-        result.info.update(scenario=sc.name, feedback=run.feedback,
-                           bounds_master=run.setup.bounds_master.as_dict(),
-                           bounds_slave=run.setup.bounds_slave.as_dict())
+        result.info.update(
+            scenario=sc.name,
+            feedback=run.feedback,
+            bounds_master=run.setup.bounds_master.as_dict(),
+            bounds_slave=run.setup.bounds_slave.as_dict(),
+        )
         result.metrics = run_metrics(result)
-    return results
+    return done_results
 
 
-def simulate(setup: Setup, feedback: str, duration: float | None = None,
-             progress: bool = False) -> TeleopResult:
+def simulate(
+    setup: Setup, feedback: str, duration: float | None = None, progress: bool = False
+) -> TeleopResult:
     """One run of the scenario with ``feedback`` velocity (state, observer, finite_difference)."""
     return run_prepared([prepare_run(setup, feedback, duration)], progress)[0]

@@ -10,12 +10,24 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ConfigError, IiobsError
-from ..model.bounds import Bounds, cached_bounds
+from ..model.bounds import Bounds
+from ..model.bounds_cache import cached_bounds
 from ..model.robot import Robot, load_robot
 from ..realism import Realism, realize, resolve_friction
-from ..teleop import (ConstantDelay, DelayProfile, HumanForce, JitterDelay, PDGains,
-                      SinusoidalDelay, TraceDelay, Wall, design_damping, require_same_nv)
+from ..teleop import (
+    ConstantDelay,
+    DelayProfile,
+    HumanForce,
+    JitterDelay,
+    PDGains,
+    SinusoidalDelay,
+    TraceDelay,
+    Wall,
+    design_damping,
+    require_same_nv,
+)
 from .spec import Scenario
+
 
 def make_delay(spec: dict, source: str) -> DelayProfile:
     kind = spec["kind"]
@@ -23,8 +35,9 @@ def make_delay(spec: dict, source: str) -> DelayProfile:
     if kind == "constant":
         return ConstantDelay(params["delay"])
     if kind == "sinusoidal":
-        return SinusoidalDelay(params["mean"], params["amplitude"], params["frequency_hz"],
-                               params["phase"])
+        return SinusoidalDelay(
+            params["mean"], params["amplitude"], params["frequency_hz"], params["phase"]
+        )
     if kind == "jitter":
         return JitterDelay(**params)
     path = Path(params["file"])
@@ -49,9 +62,11 @@ def mobility_axis(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, float]:
     mobility = np.diag(J @ np.linalg.solve(robot.mass_matrix(q), J.T))
     i = int(np.argmax(mobility))
     if mobility[i] <= 0:
-        raise ConfigError(f"{robot.name}: frame '{robot.frame}' cannot move at the start pose "
-                         "(it lies on the axes of the joints before it): choose another with "
-                         "--frame (or [robots] frame), or another start ([initial] q_master)")
+        raise ConfigError(
+            f"{robot.name}: frame '{robot.frame}' cannot move at the start pose "
+            "(it lies on the axes of the joints before it): choose another with "
+            "--frame (or [robots] frame), or another start ([initial] q_master)"
+        )
     return np.eye(3)[i], 1.0 / mobility[i]
 
 
@@ -93,7 +108,7 @@ def model_friction(realism: Realism, robot: Robot, who: str):
     spec = realism.model_friction
     if spec is None:
         return None
-    return resolve_friction(realism.friction if spec == "plant" else spec, robot, who)
+    return resolve_friction(realism.friction if isinstance(spec, str) else spec, robot, who)
 
 
 def resolve(scenario: Scenario, progress: bool = False) -> Setup:
@@ -105,9 +120,14 @@ def resolve(scenario: Scenario, progress: bool = False) -> Setup:
     gravity = None if rob["gravity"] else (0.0, 0.0, 0.0)
 
     def load(name: str) -> Robot:
-        robot = load_robot(name, locked_joints=rob["locked_joints"], frame=rob["frame"],
-                           gravity=gravity, chain=rob["chain"],
-                           armature=rob["armature"] or None)
+        robot = load_robot(
+            name,
+            locked_joints=rob["locked_joints"],
+            frame=rob["frame"],
+            gravity=gravity,
+            chain=rob["chain"],
+            armature=rob["armature"] or None,
+        )
         robot.require_dynamics()
         return robot
 
@@ -134,12 +154,15 @@ def resolve(scenario: Scenario, progress: bool = False) -> Setup:
             spec = ob["bounds"]
             unknown = set(spec) - {"lam1", "lam2", "c"}
             if unknown or len(spec) != 3:
-                raise ConfigError(f"{src}: [observer] bounds takes lam1, lam2, c, got {sorted(spec)}")
-            return Bounds(**{k: float(v) for k, v in spec.items()})
+                raise ConfigError(
+                    f"{src}: [observer] bounds takes lam1, lam2, c, got {sorted(spec)}"
+                )
+            return Bounds(lam1=float(spec["lam1"]), lam2=float(spec["lam2"]), c=float(spec["c"]))
         if robot.name not in cache:
             budget = None if ob["budget"] == "none" else ob["budget"]
-            cache[robot.name] = cached_bounds(robot, margin=ob["margin"], budget=budget,
-                                              progress=progress)
+            cache[robot.name] = cached_bounds(
+                robot, margin=ob["margin"], budget=budget, progress=progress
+            )
         return cache[robot.name]
 
     ctl = sc["control"]
@@ -148,26 +171,37 @@ def resolve(scenario: Scenario, progress: bool = False) -> Setup:
     dt = 1.0 / ctl["rate_hz"]
     stiff = _damping_step(master, q0m, km, dt), _damping_step(slave, q0s, ks, dt)
     if rule == "inertia" and max(stiff) >= 1.0:
-        warnings.warn(f"{src}: gains by p = 'inertia' would make the {ctl['rate_hz']:g} Hz loop "
-                      f"overshoot (dt x largest eigenvalue of M^-1 K = {max(stiff):.3g}; above 1 "
-                      "the held damping overshoots, above 2 it diverges): using p = "
-                      "'effective_inertia'", stacklevel=2)
-        p, omega_m, omega_s, km, ks = _gains(ctl, "effective_inertia", master, slave, q0m,
-                                             q0s, dm, ds)
+        warnings.warn(
+            f"{src}: gains by p = 'inertia' would make the {ctl['rate_hz']:g} Hz loop "
+            f"overshoot (dt x largest eigenvalue of M^-1 K = {max(stiff):.3g}; above 1 "
+            "the held damping overshoots, above 2 it diverges): using p = "
+            "'effective_inertia'",
+            stacklevel=2,
+        )
+        p, omega_m, omega_s, km, ks = _gains(
+            ctl, "effective_inertia", master, slave, q0m, q0s, dm, ds
+        )
         stiff = _damping_step(master, q0m, km, dt), _damping_step(slave, q0s, ks, dt)
     if max(stiff) >= 2.0:
         raise ConfigError(
             f"{src}: the damping is too stiff for the {ctl['rate_hz']:g} Hz control loop: dt x "
             f"largest eigenvalue of M^-1 K = {max(stiff):.3g} at the start pose (must be < 2); "
-            "lower [control] p or bandwidth, set k_master/k_slave, or raise rate_hz")
+            "lower [control] p or bandwidth, set k_master/k_slave, or raise rate_hz"
+        )
 
     def as_gain(v):
         arr = np.atleast_1d(np.asarray(v, float))
         return float(arr[0]) if arr.size == 1 else tuple(arr.tolist())
 
-    gains = PDGains(p=as_gain(p), k_master=as_gain(km), k_slave=as_gain(ks),
-                    omega_master=as_gain(omega_m), omega_slave=as_gain(omega_s),
-                    alpha_master=ctl["alpha_master"], alpha_slave=ctl["alpha_slave"])
+    gains = PDGains(
+        p=as_gain(p),
+        k_master=as_gain(km),
+        k_slave=as_gain(ks),
+        omega_master=as_gain(omega_m),
+        omega_slave=as_gain(omega_s),
+        alpha_master=ctl["alpha_master"],
+        alpha_slave=ctl["alpha_slave"],
+    )
 
     hu = sc["human"]
     human = None
@@ -195,8 +229,22 @@ def resolve(scenario: Scenario, progress: bool = False) -> Setup:
             point = np.asarray(wa["point"], float)
         wall = Wall(tuple(point), tuple(normal), wa["stiffness"], wa["damping"], rob["frame"])
     _check_realism(sc.realism, {"master": master, "slave": slave}, src)
-    return Setup(sc, master, slave, bounds_of(master), bounds_of(slave), gains, dm, ds,
-                 human, wall, q0m, q0s, v0m, v0s)
+    return Setup(
+        sc,
+        master,
+        slave,
+        bounds_of(master),
+        bounds_of(slave),
+        gains,
+        dm,
+        ds,
+        human,
+        wall,
+        q0m,
+        q0s,
+        v0m,
+        v0s,
+    )
 
 
 def _gains(ctl: dict, rule: str | None, master: Robot, slave: Robot, q0m, q0s, dm, ds):
@@ -212,14 +260,16 @@ def _gains(ctl: dict, rule: str | None, master: Robot, slave: Robot, q0m, q0s, d
         p = np.asarray(ctl["p"], float)
         omega_m, omega_s = ctl["omega_master"], ctl["omega_slave"]
     else:
+
         def m_of(robot: Robot, q):
             M = robot.mass_matrix(q)
             return np.diag(M) if rule == "inertia" else 1.0 / np.diag(np.linalg.inv(M))
 
         p = ctl["bandwidth"] ** 2 * np.sqrt(m_of(master, q0m) * m_of(slave, q0s))
         omega_m = omega_s = p / 2
-    km, ks = design_damping(dm.dbar, ds.dbar, p, omega_m, omega_s, ctl["alpha_master"],
-                            ctl["alpha_slave"])
+    km, ks = design_damping(
+        dm.dbar, ds.dbar, p, omega_m, omega_s, ctl["alpha_master"], ctl["alpha_slave"]
+    )
     if ctl["k_master"] != "eq14":
         km = ctl["k_master"]
     if ctl["k_slave"] != "eq14":
@@ -231,8 +281,9 @@ def _damping_step(robot: Robot, q: np.ndarray, k, dt: float) -> float:
     """dt times the largest eigenvalue of M(q)^-1 K: the damping torque, held over a control
     period, is stable only below 2 (explicit Euler on qdd = -M^-1 K qd)."""
     k = np.broadcast_to(np.asarray(k, float), (robot.nv,))
-    return float(dt * np.abs(np.linalg.eigvals(np.linalg.solve(robot.mass_matrix(q),
-                                                               np.diag(k)))).max())
+    return float(
+        dt * np.abs(np.linalg.eigvals(np.linalg.solve(robot.mass_matrix(q), np.diag(k)))).max()
+    )
 
 
 def observer_parameters(setup: Setup, side: str) -> dict:
@@ -249,6 +300,12 @@ def observer_parameters(setup: Setup, side: str) -> dict:
         # is already the model-corrected finite difference, and the cap keeps r's growth from
         # feeding ever larger gains.
         kx_max = ctl["rate_hz"]
-    return {"bounds": setup.bounds_master if side == "master" else setup.bounds_slave,
-            "cr": ob["cr"], "kr": ob["kr"], "eps": ob["eps"], "alpha": ctl[f"alpha_{side}"],
-            "k": float(k), "kx_max": kx_max}
+    return {
+        "bounds": setup.bounds_master if side == "master" else setup.bounds_slave,
+        "cr": ob["cr"],
+        "kr": ob["kr"],
+        "eps": ob["eps"],
+        "alpha": ctl[f"alpha_{side}"],
+        "k": float(k),
+        "kx_max": kx_max,
+    }

@@ -1,10 +1,11 @@
 """Scenario files: the TOML schema, parsing and checking a scenario table, and the shipped and
 default scenarios.
 
-The paper's Section V is ``iiobs/scenarios/paper.toml`` (what ``iiobs run`` runs with no file). For a
-robot SOURCE, ``iiobs/scenarios/<name>.toml`` is used when it ships, else :func:`arm_scenario` builds
-one from the model: end-effector force along the most mobile world axis at the start, a wall a
-little beyond the start, gravity on and compensated, bounds estimated, gains scaled to inertia.
+The paper's Section V is ``iiobs/scenarios/paper.toml`` (what ``iiobs run`` runs with no
+file). For a robot SOURCE, ``iiobs/scenarios/<name>.toml`` is used when it ships, else
+:func:`arm_scenario` builds one from the model: end-effector force along the most mobile world
+axis at the start, a wall a little beyond the start, gravity on and compensated, bounds
+estimated, gains scaled to inertia.
 """
 
 from __future__ import annotations
@@ -17,8 +18,21 @@ from typing import Any
 from ..errors import ConfigError
 from ..estimators import KINDS, check_knobs
 from ..realism import Realism, realism_from_table
-from ..schema import (BOOL, OPT_STR, POS, REQUIRED, STR, VEC3, is_num, nonneg_num_or_vec,
-                      num_or, num_vec_or, read_toml, section, vec_or)
+from ..schema import (
+    BOOL,
+    OPT_STR,
+    POS,
+    REQUIRED,
+    STR,
+    VEC3,
+    is_num,
+    nonneg_num_or_vec,
+    num_or,
+    num_vec_or,
+    read_toml,
+    section,
+    vec_or,
+)
 
 #: The scenarios shipped with iiobs (``iiobs/scenarios/*.toml``).
 SCENARIO_DIR = Path(__file__).parents[1] / "scenarios"
@@ -30,10 +44,17 @@ SCHEMA: dict[str, dict[str, tuple]] = {
     "robots": {
         "master": (REQUIRED, STR, "a URDF path or robot name"),
         "slave": (None, OPT_STR, "a URDF path or robot name"),
-        "locked_joints": ([], lambda v: isinstance(v, list) and all(map(STR, v)), "a list of joint names"),
+        "locked_joints": (
+            [],
+            lambda v: isinstance(v, list) and all(map(STR, v)),
+            "a list of joint names",
+        ),
         "frame": (None, OPT_STR, "a frame name"),
-        "chain": (None, lambda v: v is None or (isinstance(v, str) and ":" in v),
-                  "'ROOT:TIP' (link or frame names)"),
+        "chain": (
+            None,
+            lambda v: v is None or (isinstance(v, str) and ":" in v),
+            "'ROOT:TIP' (link or frame names)",
+        ),
         "armature": (0.0, nonneg_num_or_vec, "a number or a list of numbers >= 0 (kg m^2)"),
         "gravity": (True, BOOL, "true or false"),
     },
@@ -46,10 +67,16 @@ SCHEMA: dict[str, dict[str, tuple]] = {
     "control": {
         "rate_hz": (1000.0, POS, "a number > 0"),
         "plant_dt": ("auto", num_or("auto"), "'auto' or a number > 0"),
-        "integrator": ("rk4", lambda v: v in ("rk4", "semi_implicit_euler"),
-                       "'rk4' or 'semi_implicit_euler'"),
-        "p": (100.0, num_vec_or("inertia", "effective_inertia"),
-              "a number, a list, 'inertia' or 'effective_inertia'"),
+        "integrator": (
+            "rk4",
+            lambda v: v in ("rk4", "semi_implicit_euler"),
+            "'rk4' or 'semi_implicit_euler'",
+        ),
+        "p": (
+            100.0,
+            num_vec_or("inertia", "effective_inertia"),
+            "a number, a list, 'inertia' or 'effective_inertia'",
+        ),
         "bandwidth": (10.0, POS, "a number > 0 (rad/s)"),
         "k_master": ("eq14", num_vec_or("eq14"), "a number, a list, or 'eq14'"),
         "k_slave": ("eq14", num_vec_or("eq14"), "a number, a list, or 'eq14'"),
@@ -60,10 +87,17 @@ SCHEMA: dict[str, dict[str, tuple]] = {
         "log_every": (1, lambda v: isinstance(v, int) and v >= 1, "an integer >= 1"),
     },
     "observer": {
-        "bounds": ("estimate", lambda v: v == "estimate" or isinstance(v, dict), "'estimate' or {lam1, lam2, c}"),
+        "bounds": (
+            "estimate",
+            lambda v: v == "estimate" or isinstance(v, dict),
+            "'estimate' or {lam1, lam2, c}",
+        ),
         "margin": (0.05, lambda v: is_num(v) and 0 <= v < 1, "a fraction in [0, 1)"),
-        "budget": ("none", lambda v: v == "none" or (is_num(v) and v > 0),
-                   "'none' or a number > 0 (s, for estimating the bounds)"),
+        "budget": (
+            "none",
+            lambda v: v == "none" or (is_num(v) and v > 0),
+            "'none' or a number > 0 (s, for estimating the bounds)",
+        ),
         "cr": (1.0, POS, "a number > 0"),
         "kr": (5.0, POS, "a number > 0"),
         "eps": (0.1, lambda v: is_num(v) and 0 < v < 1, "a number in (0, 1)"),
@@ -136,7 +170,7 @@ class Scenario:
         """The [realism] table's values: its preset's, overridden by its own keys."""
         return realism_from_table(self.realism_table, self.source)
 
-    def with_realism(self, preset: str | None = None, seed: int | None = None) -> "Scenario":
+    def with_realism(self, preset: str | None = None, seed: int | None = None) -> Scenario:
         """The same scenario under another realism preset (its own [realism] keys still
         override the preset's values) or seed."""
         table = dict(self.realism_table)
@@ -145,8 +179,12 @@ class Scenario:
         if preset is not None:
             table["preset"] = preset
         realism_from_table(table, self.source)  # refused here, not at the first run
-        return replace(self, values=copy.deepcopy(self.values), realism_table=table,
-                       knobs=copy.deepcopy(self.knobs))
+        return replace(
+            self,
+            values=copy.deepcopy(self.values),
+            realism_table=table,
+            knobs=copy.deepcopy(self.knobs),
+        )
 
 
 def scenario_data(scenario: Scenario) -> dict:
@@ -156,8 +194,9 @@ def scenario_data(scenario: Scenario) -> dict:
     for name, values in scenario.values.items():
         if name and not name.startswith("delay."):
             data[name] = copy.deepcopy(values)
-    data["delay"] = {side: copy.deepcopy(scenario.values[f"delay.{side}"])
-                     for side in ("master", "slave")}
+    data["delay"] = {
+        side: copy.deepcopy(scenario.values[f"delay.{side}"]) for side in ("master", "slave")
+    }
     data["realism"] = copy.deepcopy(scenario.realism_table)
     data["knobs"] = copy.deepcopy(scenario.knobs)
     return _drop_none(data)
@@ -165,8 +204,9 @@ def scenario_data(scenario: Scenario) -> dict:
 
 def _drop_none(table: dict) -> dict:
     """TOML has no null: an unset optional key is an absent key."""
-    return {k: _drop_none(v) if isinstance(v, dict) else v for k, v in table.items()
-            if v is not None}
+    return {
+        k: _drop_none(v) if isinstance(v, dict) else v for k, v in table.items() if v is not None
+    }
 
 
 def parse_scenario(data: dict, source: str) -> Scenario:
@@ -179,8 +219,10 @@ def parse_scenario(data: dict, source: str) -> Scenario:
     known = set(SCHEMA) - {"", "delay.master", "delay.slave"}
     for key in sections:
         if key not in known:
-            raise ConfigError(f"{source}: unknown section [{key}] (allowed: "
-                             f"{', '.join(sorted(known | {'delay', 'knobs', 'realism'}))})")
+            raise ConfigError(
+                f"{source}: unknown section [{key}] (allowed: "
+                f"{', '.join(sorted(known | {'delay', 'knobs', 'realism'}))})"
+            )
     values = {"": section(top, SCHEMA[""], "top level", source)}
     for name in known:
         values[name] = section(sections.get(name, {}), SCHEMA[name], name, source)
@@ -190,10 +232,14 @@ def parse_scenario(data: dict, source: str) -> Scenario:
         table = dict(delays.get(side, {"kind": "constant", "delay": 0.0}))
         kind = table.pop("kind", None)
         if kind not in DELAY_SCHEMA:
-            raise ConfigError(f"{source}: [delay.{side}] kind must be one of "
-                             f"{', '.join(DELAY_SCHEMA)}, got {kind!r}")
-        values[f"delay.{side}"] = {"kind": kind, **section(table, DELAY_SCHEMA[kind],
-                                                            f"delay.{side}", source)}
+            raise ConfigError(
+                f"{source}: [delay.{side}] kind must be one of "
+                f"{', '.join(DELAY_SCHEMA)}, got {kind!r}"
+            )
+        values[f"delay.{side}"] = {
+            "kind": kind,
+            **section(table, DELAY_SCHEMA[kind], f"delay.{side}", source),
+        }
     realism_from_table(realism_table, source)  # bad values refused at load
     return Scenario(values, source, copy.deepcopy(realism_table), knobs)
 
@@ -205,8 +251,9 @@ def parse_knobs(table: dict, source: str) -> dict[str, dict[str, float]]:
     out = {}
     for name, knobs in table.items():
         if name not in KINDS:
-            raise ConfigError(f"{source}: [knobs.{name}]: unknown estimator (choose from "
-                             f"{', '.join(KINDS)})")
+            raise ConfigError(
+                f"{source}: [knobs.{name}]: unknown estimator (choose from {', '.join(KINDS)})"
+            )
         if not isinstance(knobs, dict):
             raise ConfigError(f"{source}: [knobs.{name}] must be a table")
         check_knobs(name, knobs, f"{source}: [knobs.{name}] ")
@@ -237,6 +284,9 @@ def arm_scenario(source: str) -> Scenario:
 
 def _arm_defaults() -> dict:
     paper = read_toml(SCENARIO_DIR / "paper.toml", "scenario file")
-    return {"duration": paper["duration"], "delay": paper["delay"],
-            "control": {"p": "inertia", "k_master": "eq14", "k_slave": "eq14"},
-            "observer": {"bounds": "estimate"}}
+    return {
+        "duration": paper["duration"],
+        "delay": paper["delay"],
+        "control": {"p": "inertia", "k_master": "eq14", "k_slave": "eq14"},
+        "observer": {"bounds": "estimate"},
+    }

@@ -17,15 +17,37 @@ from pathlib import Path
 
 from ..errors import ConfigError
 from ..scenario import FEEDBACKS, arm_scenario, resolve, scenario_data
+from ..teleop import TeleopResult
 from .sweep.grid import Point
 from .sweep.runner import simulate_points, write_result
-from ..teleop import TeleopResult
 
-COLUMNS = ("robot", "nv", "realism", "estimator", "rate_hz", "lam1", "lam2", "c", "kx_min", "kx_max",
-           "ks_max", "sync_error_rms", "sync_error_max", "est_error_rms",
-           "est_error_max_after_0p5s", "est_error_rms_free", "est_error_rms_transition",
-           "torque_peak", "torque_residual_rms_max", "contact_time", "released",
-           "max_joint_motion", "stable", "wall_s", "realtime_factor")
+COLUMNS = (
+    "robot",
+    "nv",
+    "realism",
+    "estimator",
+    "rate_hz",
+    "lam1",
+    "lam2",
+    "c",
+    "kx_min",
+    "kx_max",
+    "ks_max",
+    "sync_error_rms",
+    "sync_error_max",
+    "est_error_rms",
+    "est_error_max_after_0p5s",
+    "est_error_rms_free",
+    "est_error_rms_transition",
+    "torque_peak",
+    "torque_residual_rms_max",
+    "contact_time",
+    "released",
+    "max_joint_motion",
+    "stable",
+    "wall_s",
+    "realtime_factor",
+)
 
 
 def parse_pairs(sources: list[str], pairs: list[str]) -> list[tuple[str, str | None]]:
@@ -44,20 +66,31 @@ def parse_pairs(sources: list[str], pairs: list[str]) -> list[tuple[str, str | N
 def _row(label: str, res: TeleopResult, rate_hz: float) -> dict:
     m, b = res.metrics, res.info["bounds_master"]
     return {
-        "robot": label, "nv": res.info["nv"],
+        "robot": label,
+        "nv": res.info["nv"],
         "realism": (res.info["realism"] or {"preset": "ideal"})["preset"],
         "estimator": res.info["feedback"],
-        "rate_hz": rate_hz, "lam1": b["lam1"], "lam2": b["lam2"], "c": b["c"],
-        "kx_min": m.get("kx_min"), "kx_max": m.get("kx_max"), "ks_max": m.get("ks_max"),
-        "sync_error_rms": m["sync_error_rms"], "sync_error_max": m["sync_error_max"],
+        "rate_hz": rate_hz,
+        "lam1": b["lam1"],
+        "lam2": b["lam2"],
+        "c": b["c"],
+        "kx_min": m.get("kx_min"),
+        "kx_max": m.get("kx_max"),
+        "ks_max": m.get("ks_max"),
+        "sync_error_rms": m["sync_error_rms"],
+        "sync_error_max": m["sync_error_max"],
         "est_error_rms": m.get("est_error_rms"),
         "est_error_max_after_0p5s": m.get("est_error_max_after_0p5s"),
         "est_error_rms_free": m.get("est_error_rms_free"),
         "est_error_rms_transition": m.get("est_error_rms_transition"),
-        "torque_peak": m["torque_peak"], "torque_residual_rms_max": _residual(res),
+        "torque_peak": m["torque_peak"],
+        "torque_residual_rms_max": _residual(res),
         "contact_time": m["contact_time"],
-        "released": m["released"], "max_joint_motion": m["max_joint_motion"],
-        "stable": m["stable"], "wall_s": m["wall_s"], "realtime_factor": m["realtime_factor"],
+        "released": m["released"],
+        "max_joint_motion": m["max_joint_motion"],
+        "stable": m["stable"],
+        "wall_s": m["wall_s"],
+        "realtime_factor": m["realtime_factor"],
     }
 
 
@@ -88,31 +121,50 @@ def write_tables(rows: list[dict], out: Path) -> tuple[Path, Path]:
     return csv_path, md_path
 
 
-REALISM_COLUMNS = ("robot", "estimator", "realism", "est_error_rms", "growth_vs_ideal",
-                   "est_error_max_after_0p5s", "est_error_rms_free", "est_error_rms_transition",
-                   "sync_error_rms", "torque_peak",
-                   "torque_residual_rms_max", "stable")
+REALISM_COLUMNS = (
+    "robot",
+    "estimator",
+    "realism",
+    "est_error_rms",
+    "growth_vs_ideal",
+    "est_error_max_after_0p5s",
+    "est_error_rms_free",
+    "est_error_rms_transition",
+    "sync_error_rms",
+    "torque_peak",
+    "torque_residual_rms_max",
+    "stable",
+)
 
 
 def realism_table(rows: list[dict]) -> str:
     """Arm x estimator x preset: velocity error (RMS, worst after 0.5 s, and the RMS as a
     multiple of the same estimator's under ``ideal`` when that ran), sync error, torque."""
-    ideal = {(r["robot"], r["estimator"]): r["est_error_rms"] for r in rows
-             if r["realism"] == "ideal"}
+    ideal = {
+        (r["robot"], r["estimator"]): r["est_error_rms"] for r in rows if r["realism"] == "ideal"
+    }
     table = []
     for r in sorted(rows, key=lambda r: (r["robot"], r["estimator"])):
         base = ideal.get((r["robot"], r["estimator"]))
-        growth = (r["est_error_rms"] / base if base and r["est_error_rms"] is not None
-                  else None)
+        growth = r["est_error_rms"] / base if base and r["est_error_rms"] is not None else None
         table.append({**r, "growth_vs_ideal": growth})
     return _markdown(table, REALISM_COLUMNS)
 
 
-def compare(entries: list[tuple[str, str | None]], out: str | Path, duration: float | None = None,
-            rate_hz: float | None = None, kx_cap: bool = False, progress: bool = True,
-            realism: tuple[str, ...] = ("ideal",), seed: int | None = None,
-            estimators: tuple[str, ...] = FEEDBACKS, tuned: str | Path | None = None,
-            tune: bool = True, lock: tuple[str, ...] = ()) -> list[dict]:
+def compare(
+    entries: list[tuple[str, str | None]],
+    out: str | Path,
+    duration: float | None = None,
+    rate_hz: float | None = None,
+    kx_cap: bool = False,
+    progress: bool = True,
+    realism: tuple[str, ...] = ("ideal",),
+    seed: int | None = None,
+    estimators: tuple[str, ...] = FEEDBACKS,
+    tuned: str | Path | None = None,
+    tune: bool = True,
+    lock: tuple[str, ...] = (),
+) -> list[dict]:
     """Run every arm with every estimator under every realism preset; write comparison.csv/.md
     (and realism.md when presets other than ideal ran), tuned.json and figures to ``out``.
 
@@ -144,21 +196,35 @@ def compare(entries: list[tuple[str, str | None]], out: str | Path, duration: fl
             if doc is not None:
                 scenario.knobs = tuned_knobs(doc, str(tuned), scenario)
             if progress:
-                print(f"[{label}, {preset}] resolving (bounds from the model)...", file=sys.stderr,
-                      flush=True)
+                print(
+                    f"[{label}, {preset}] resolving (bounds from the model)...",
+                    file=sys.stderr,
+                    flush=True,
+                )
             setups.append((preset, label, resolve(scenario)))
-    rows, per_preset, knobs = [], {}, {}
+    rows: list[dict] = []
+    per_preset: dict[str, dict[str, dict]] = {}
+    knobs: dict[str, dict] = {}
     for preset, label, setup in setups:
         sc = setup.scenario
         if doc is None and tune:
-            found, source = tune_on_run(sc, estimators, seed=sc.realism.seed + 1,
-                                        duration=duration, progress=progress)
+            found, source = tune_on_run(
+                sc, estimators, seed=sc.realism.seed + 1, duration=duration, progress=progress
+            )
             sc.knobs = {n: t.knobs for n, t in found.items()}
             knobs.setdefault(label, {})[preset] = tuned_document(found, source)
         # each run is a sweep point (robot x realism x estimator), its result kept in runs/;
         # an arm's estimators run in one call of the engine
-        points = [Point({"robot": label, "realism": preset, "estimator": fb},
-                        scenario_data(sc), sc.source, fb, duration) for fb in estimators]
+        points = [
+            Point(
+                {"robot": label, "realism": preset, "estimator": fb},
+                scenario_data(sc),
+                sc.source,
+                fb,
+                duration,
+            )
+            for fb in estimators
+        ]
         if progress:
             print(f"[{label}, {preset}] {', '.join(estimators)}...", file=sys.stderr, flush=True)
         done = simulate_points([p.task() for p in points], [setup] * len(points))
@@ -176,12 +242,19 @@ def compare(entries: list[tuple[str, str | None]], out: str | Path, duration: fl
         (out / "realism.md").write_text(realism_table(rows))
         realism_overview(rows, out)
     for preset, per_arm in per_preset.items():
-        compare_figures(per_arm, [r for r in rows if r["realism"] == preset], out,
-                        suffix="" if preset == "ideal" else f"_{preset}")
+        compare_figures(
+            per_arm,
+            [r for r in rows if r["realism"] == preset],
+            out,
+            suffix="" if preset == "ideal" else f"_{preset}",
+        )
     return rows
 
 
 def _residual(res: TeleopResult) -> float | None:
     r = res.metrics.get("realism")
-    return None if r is None else max(r["master"]["torque_residual_rms_max"],
-                                      r["slave"]["torque_residual_rms_max"])
+    return (
+        None
+        if r is None
+        else max(r["master"]["torque_residual_rms_max"], r["slave"]["torque_residual_rms_max"])
+    )

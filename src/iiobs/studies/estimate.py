@@ -17,9 +17,9 @@ import numpy as np
 from ..errors import ConfigError
 from ..estimators import KINDS, build
 from ..estimators.tuning import replay, tune
+from ..logs import LogData
 from ..logs.trajectory import Trajectory, errors, local_polynomial_derivative
 from ..model.friction import FrictionModel
-from ..logs import LogData
 from ..progress import Progress
 
 HALF_WINDOW, DEGREE = 10, 2
@@ -36,8 +36,9 @@ def trajectory(log: LogData, stale: str = "drop") -> tuple[Trajectory, int]:
     dq = log.dq if log.dq is not None else np.full_like(log.q, np.nan)
     if log.dt is not None:
         return Trajectory(log.t, log.q, log.tau, log.dt, dq, log.source), n_stale
-    return Trajectory.from_log(log.t, log.q, log.tau, dq, log.source,
-                               drop_stale=stale == "drop"), n_stale
+    return Trajectory.from_log(
+        log.t, log.q, log.tau, dq, log.source, drop_stale=stale == "drop"
+    ), n_stale
 
 
 def references(traj: Trajectory, has_velocity: bool) -> dict[str, np.ndarray]:
@@ -48,9 +49,18 @@ def references(traj: Trajectory, has_velocity: bool) -> dict[str, np.ndarray]:
     return out
 
 
-def evaluate(traj: Trajectory, robot, names, knobs: dict, observer: dict | None,
-             refs: dict[str, np.ndarray], mask: np.ndarray, friction: FrictionModel | None = None,
-             offset: np.ndarray | None = None, progress: bool = False) -> tuple[list[dict], dict]:
+def evaluate(
+    traj: Trajectory,
+    robot,
+    names,
+    knobs: dict,
+    observer: dict | None,
+    refs: dict[str, np.ndarray],
+    mask: np.ndarray,
+    friction: FrictionModel | None = None,
+    offset: np.ndarray | None = None,
+    progress: bool = False,
+) -> tuple[list[dict], dict]:
     """Rows (estimator x reference: RMS and p99 overall and per joint over ``mask``) and the
     estimates themselves ({name: N x nv})."""
     rows, estimates = [], {}
@@ -58,20 +68,40 @@ def evaluate(traj: Trajectory, robot, names, knobs: dict, observer: dict | None,
     for i, name in enumerate(names):
         meter.update(i, name)
         obs = observer if KINDS[name].observer else None
-        est = build(name, robot, knobs.get(name, {}), obs, rate_hz=traj.rate_hz,
-                    friction=friction, offset=offset)
+        est = build(
+            name,
+            robot,
+            knobs.get(name, {}),
+            obs,
+            rate_hz=traj.rate_hz,
+            friction=friction,
+            offset=offset,
+        )
         xh = replay(est, traj)
         estimates[name] = xh
         for ref_name, ref in refs.items():
-            rows.append({"estimator": name, "reference": ref_name,
-                         "knobs": knobs.get(name, {}), **errors(xh, ref, mask)})
+            rows.append(
+                {
+                    "estimator": name,
+                    "reference": ref_name,
+                    "knobs": knobs.get(name, {}),
+                    **errors(xh, ref, mask),
+                }
+            )
     meter.done()
     return rows, estimates
 
 
-def tune_knobs(traj: Trajectory, robot, names, observer: dict | None, train_until: float,
-               friction: FrictionModel | None = None, offset: np.ndarray | None = None,
-               settle: float = 0.5) -> dict:
+def tune_knobs(
+    traj: Trajectory,
+    robot,
+    names,
+    observer: dict | None,
+    train_until: float,
+    friction: FrictionModel | None = None,
+    offset: np.ndarray | None = None,
+    settle: float = 0.5,
+) -> dict:
     """{name: Tuned} for each of ``names`` with knobs, tuned on t < train_until."""
     train = traj.segment(stop=train_until)
     out = {}
@@ -79,24 +109,35 @@ def tune_knobs(traj: Trajectory, robot, names, observer: dict | None, train_unti
         if not KINDS[name].knobs:
             continue
         obs = observer if KINDS[name].observer else None
-        out[name] = tune(name, robot, train, obs, settle=settle, friction=friction,
-                         offset=offset)
+        out[name] = tune(name, robot, train, obs, settle=settle, friction=friction, offset=offset)
     return out
 
 
-def write_report(out: Path, rows: list[dict], estimates: dict, traj: Trajectory,
-                 refs: dict, mask: np.ndarray, header: list[str]) -> list[Path]:
+def write_report(
+    out: Path,
+    rows: list[dict],
+    estimates: dict,
+    traj: Trajectory,
+    refs: dict,
+    mask: np.ndarray,
+    header: list[str],
+) -> list[Path]:
     """estimate.md, estimate.csv, estimates.npz and two figures, written only once all is
     computed (a failing run writes nothing)."""
     out.mkdir(parents=True, exist_ok=True)
     nv = traj.y.shape[1]
-    lines = header + ["", "| estimator | knobs | reference | RMS (rad/s) | p99 (rad/s) | "
-                      "worst joint (RMS) |", "|---|---|---|---|---|---|"]
+    lines = header + [
+        "",
+        "| estimator | knobs | reference | RMS (rad/s) | p99 (rad/s) | worst joint (RMS) |",
+        "|---|---|---|---|---|---|",
+    ]
     for r in rows:
         worst = int(np.argmax(r["rms_per_joint"]))
         knobs = ", ".join(f"{k} = {v:.4g}" for k, v in r["knobs"].items()) or "defaults"
-        lines.append(f"| {r['estimator']} | {knobs} | {r['reference']} | {r['rms']:.4g} | "
-                     f"{r['p99']:.4g} | {worst + 1} ({r['rms_per_joint'][worst]:.4g}) |")
+        lines.append(
+            f"| {r['estimator']} | {knobs} | {r['reference']} | {r['rms']:.4g} | "
+            f"{r['p99']:.4g} | {worst + 1} ({r['rms_per_joint'][worst]:.4g}) |"
+        )
     (out / "estimate.md").write_text("\n".join(lines) + "\n")
     with (out / "estimate.csv").open("w", newline="") as fh:
         w = csv.writer(fh)
@@ -104,11 +145,22 @@ def write_report(out: Path, rows: list[dict], estimates: dict, traj: Trajectory,
         for r in rows:
             w.writerow([r["estimator"], r["reference"], "all", r["rms"], r["p99"]])
             for j in range(nv):
-                w.writerow([r["estimator"], r["reference"], j + 1, r["rms_per_joint"][j],
-                            r["p99_per_joint"][j]])
-    np.savez_compressed(out / "estimates.npz", t=traj.t, q=traj.y,
-                        **{f"ref_{k}": v for k, v in refs.items()},
-                        **{f"xh_{k}": v for k, v in estimates.items()})
+                w.writerow(
+                    [
+                        r["estimator"],
+                        r["reference"],
+                        j + 1,
+                        r["rms_per_joint"][j],
+                        r["p99_per_joint"][j],
+                    ]
+                )
+    np.savez_compressed(
+        out / "estimates.npz",
+        t=traj.t,
+        q=traj.y,
+        **{f"ref_{k}": v for k, v in refs.items()},
+        **{f"xh_{k}": v for k, v in estimates.items()},
+    )
     (out / "estimate.json").write_text(json.dumps(rows, indent=2))
     return _figures(out, rows, estimates, traj, refs, mask)
 
@@ -130,8 +182,9 @@ def _figures(out: Path, rows, estimates, traj, refs, mask) -> list[Path]:
     ax.set_xlabel("time (s)")
     ax.set_ylabel(f"joint {joint + 1} velocity (rad/s)")
     ax.set_ylim(1.5 * np.nanmin(ref[:, joint]) - 0.1, 1.5 * np.nanmax(ref[:, joint]) + 0.1)
-    ax.set_title(f"estimates against the reference, joint {joint + 1} (the best estimator's "
-                 "worst joint)")
+    ax.set_title(
+        f"estimates against the reference, joint {joint + 1} (the best estimator's worst joint)"
+    )
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, ncol=2)
     fig.tight_layout()

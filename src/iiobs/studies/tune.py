@@ -13,11 +13,11 @@ import sys
 import numpy as np
 
 from ..errors import LogError
-from .estimate import evaluate, tune_knobs
 from ..estimators import KINDS
 from ..estimators.tuning import Tuned, search
 from ..logs.trajectory import Trajectory
 from ..scenario import Scenario, prepare_run, resolve, run_prepared, tuned_document
+from .estimate import evaluate, tune_knobs
 
 #: Training runs are this long at most (s): each candidate setting is one such run per training
 #: seed, and the default scenarios' first contact and its transient happen within it.
@@ -38,8 +38,14 @@ def training_seeds(seed: int, realistic: bool, count: int = TRAINING_SEEDS) -> l
     return list(range(seed, seed + (count if realistic else 1)))
 
 
-def tune_on_run(scenario: Scenario, names, seed: int, duration: float | None = None,
-                progress: bool = False, seeds: int = TRAINING_SEEDS) -> tuple[dict[str, Tuned], dict]:
+def tune_on_run(
+    scenario: Scenario,
+    names,
+    seed: int,
+    duration: float | None = None,
+    progress: bool = False,
+    seeds: int = TRAINING_SEEDS,
+) -> tuple[dict[str, Tuned], dict]:
     """Tune each of ``names`` in the loop of training runs of ``scenario`` with realism seeds
     ``seed``, ``seed + 1``, ... (``seeds`` of them under realism, one when ideal): every
     candidate setting is a closed-loop run with that estimator per seed, scored by the worst
@@ -55,14 +61,17 @@ def tune_on_run(scenario: Scenario, names, seed: int, duration: float | None = N
     for setup in setups:
         # the score needs the master's estimate, not every step of every series
         setup.scenario.values["control"]["log_every"] = max(
-            setup.scenario["control"]["log_every"], 5)
+            setup.scenario["control"]["log_every"], 5
+        )
     out = {}
     for name in tunable(names):
         if progress:
-            seeds_text = (f"seed {used[0]}" if len(used) == 1
-                          else f"seeds {used[0]} to {used[-1]}")
-            print(f"  tuning {name} in the loop of {scenario.name} ({seeds_text}, "
-                  f"{duration:g} s)...", file=sys.stderr, flush=True)
+            seeds_text = f"seed {used[0]}" if len(used) == 1 else f"seeds {used[0]} to {used[-1]}"
+            print(
+                f"  tuning {name} in the loop of {scenario.name} ({seeds_text}, {duration:g} s)...",
+                file=sys.stderr,
+                flush=True,
+            )
 
         def costs(candidates, name=name):
             runs = []
@@ -71,14 +80,22 @@ def tune_on_run(scenario: Scenario, names, seed: int, duration: float | None = N
                     setup.scenario.knobs = {name: knobs}
                     runs.append(prepare_run(setup, name, duration))
             scores = [_score(r) for r in run_prepared(runs)]
-            return [max(scores[i:i + len(setups)]) for i in range(0, len(scores), len(setups))]
+            return [max(scores[i : i + len(setups)]) for i in range(0, len(scores), len(setups))]
 
         out[name] = search(name, costs, rate, grid=9, refine=12)
     first = setups[0]
-    source = {"kind": "run", "scenario": scenario.name, "master": first.master.name,
-              "slave": first.slave.name, "realism": scenario.realism.preset, "seed": used[0],
-              "seeds": used, "score": "worst over the seeds", "duration": duration,
-              "in_loop": True}
+    source = {
+        "kind": "run",
+        "scenario": scenario.name,
+        "master": first.master.name,
+        "slave": first.slave.name,
+        "realism": scenario.realism.preset,
+        "seed": used[0],
+        "seeds": used,
+        "score": "worst over the seeds",
+        "duration": duration,
+        "in_loop": True,
+    }
     return out, source
 
 
@@ -90,8 +107,15 @@ def _score(run) -> float:
     return float(np.sqrt(np.mean(err**2)))
 
 
-def tune_on_log(traj: Trajectory, robot, names, train_until: float, observer: dict,
-                refs: dict[str, np.ndarray], settle: float = 0.5) -> tuple[list[dict], dict]:
+def tune_on_log(
+    traj: Trajectory,
+    robot,
+    names,
+    train_until: float,
+    observer: dict,
+    refs: dict[str, np.ndarray],
+    settle: float = 0.5,
+) -> tuple[list[dict], dict]:
     """Tune each of ``names`` on the log's t < train_until, then run it causally over the whole
     log and score it on t >= train_until against each of ``refs`` (name -> N x nv). Returns
     (one row per estimator and reference, the tuned-settings document)."""
@@ -99,8 +123,9 @@ def tune_on_log(traj: Trajectory, robot, names, train_until: float, observer: di
     if not test.any():
         raise LogError(f"{traj.source}: no samples after --train-until {train_until} s")
     tuned = tune_knobs(traj, robot, names, observer, train_until, settle=settle)
-    rows, _ = evaluate(traj, robot, names, {n: t.knobs for n, t in tuned.items()}, observer,
-                       refs, test)
+    rows, _ = evaluate(
+        traj, robot, names, {n: t.knobs for n, t in tuned.items()}, observer, refs, test
+    )
     for row in rows:
         row["train_rms"] = tuned[row["estimator"]].rms if row["estimator"] in tuned else None
     source = {"kind": "log", "file": traj.source, "train_until": train_until}

@@ -83,8 +83,9 @@ class PacketChannel(DelayChannel):
 
     kind = "packet_channel"
 
-    def __init__(self, profile: DelayProfile, initial, spec: ChannelSpec,
-                 rng: np.random.Generator) -> None:
+    def __init__(
+        self, profile: DelayProfile, initial, spec: ChannelSpec, rng: np.random.Generator
+    ) -> None:
         super().__init__(profile, initial)
         self.spec, self._rng = spec, rng
         # the chain's first state: bad with the stationary probability (never, if independent)
@@ -123,7 +124,8 @@ class PacketChannel(DelayChannel):
         burst_total = g("burst_total") + g("burst_now")
         queries = g("queries")
         return {
-            "sent": int(sent), "lost": int(lost),
+            "sent": int(sent),
+            "lost": int(lost),
             "loss_fraction": lost / sent if sent else 0.0,
             "mean_burst": burst_total / bursts if bursts else 0.0,
             "reordered_discarded": int(g("reordered")),
@@ -133,10 +135,12 @@ class PacketChannel(DelayChannel):
         }
 
 
-def make_channel(profile: DelayProfile, initial, spec: ChannelSpec | None,
-                 rng: np.random.Generator | None) -> DelayChannel:
+def make_channel(
+    profile: DelayProfile, initial, spec: ChannelSpec | None, rng: np.random.Generator | None
+) -> DelayChannel:
     """The ideal channel when ``spec`` is None or ideal, else a packet channel."""
     if spec is None or spec.is_ideal:
         return DelayChannel(profile, initial)
+    if rng is None:
+        raise ValueError("a packet channel needs its random generator")
     return PacketChannel(profile, initial, spec, rng)
-

@@ -24,7 +24,9 @@ def _gain(name: str, value, nv: int) -> np.ndarray:
     if arr.ndim == 0:
         arr = np.full(nv, float(arr))
     if arr.shape != (nv,) or not np.all(np.isfinite(arr)) or np.any(arr < 0):
-        raise ConfigError(f"gain {name} must be a non-negative number or {nv} of them, got {value!r}")
+        raise ConfigError(
+            f"gain {name} must be a non-negative number or {nv} of them, got {value!r}"
+        )
     return arr
 
 
@@ -56,8 +58,11 @@ class PDGains:
 
     def vectors(self, nv: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(p, k_master, k_slave) as per-joint arrays of size nv."""
-        return (_gain("p", self.p, nv), _gain("k_master", self.k_master, nv),
-                _gain("k_slave", self.k_slave, nv))
+        return (
+            _gain("p", self.p, nv),
+            _gain("k_master", self.k_master, nv),
+            _gain("k_slave", self.k_slave, nv),
+        )
 
 
 @dataclass(frozen=True)
@@ -72,8 +77,10 @@ class GainCheck:
     @property
     def satisfied(self) -> bool:
         tol = 1e-9
-        return bool(np.all(self.margin_master >= -tol * (1 + np.abs(self.required_master)))
-                    and np.all(self.margin_slave >= -tol * (1 + np.abs(self.required_slave))))
+        return bool(
+            np.all(self.margin_master >= -tol * (1 + np.abs(self.required_master)))
+            and np.all(self.margin_slave >= -tol * (1 + np.abs(self.required_slave)))
+        )
 
     def as_dict(self) -> dict:
         return {
@@ -85,27 +92,42 @@ class GainCheck:
         }
 
     def describe(self) -> str:
-        return (f"Eq. 14 margins (k - required): master min {self.margin_master.min():.4g}, "
-                f"slave min {self.margin_slave.min():.4g} N m s/rad")
+        return (
+            f"Eq. 14 margins (k - required): master min {self.margin_master.min():.4g}, "
+            f"slave min {self.margin_slave.min():.4g} N m s/rad"
+        )
 
 
 def check_gains(gains: PDGains, dbar_master: float, dbar_slave: float, nv: int = 1) -> GainCheck:
     """Eq. 14 for both sides, with the delay bounds dbar (s)."""
     p, km, ks = gains.vectors(nv)
-    wm, ws = _gain("omega_master", gains.omega_master, nv), _gain("omega_slave", gains.omega_slave, nv)
+    wm, ws = (
+        _gain("omega_master", gains.omega_master, nv),
+        _gain("omega_slave", gains.omega_slave, nv),
+    )
     req_m = dbar_master * wm + dbar_slave * p**2 / (4 * ws) + km / gains.alpha_master
     req_s = dbar_slave * ws + dbar_master * p**2 / (4 * wm) + ks / gains.alpha_slave
     return GainCheck(req_m, req_s, km - req_m, ks - req_s)
 
 
 def design_damping(
-    dbar_master: float, dbar_slave: float, p, omega_master=50.0, omega_slave=50.0,
-    alpha_master: float = 4.0, alpha_slave: float = 4.0,
+    dbar_master: float,
+    dbar_slave: float,
+    p,
+    omega_master=50.0,
+    omega_slave=50.0,
+    alpha_master: float = 4.0,
+    alpha_slave: float = 4.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The smallest k_master, k_slave satisfying Eq. 14 (equality), per joint of ``p``:
     k_i (1 - 1/alpha_i) = dbar_i omega_i + dbar_j p^2 / (4 omega_j)  (N m s/rad)."""
-    PDGains(p=p, omega_master=omega_master, omega_slave=omega_slave,
-            alpha_master=alpha_master, alpha_slave=alpha_slave)  # validates
+    PDGains(
+        p=p,
+        omega_master=omega_master,
+        omega_slave=omega_slave,
+        alpha_master=alpha_master,
+        alpha_slave=alpha_slave,
+    )  # validates
     p = np.atleast_1d(np.asarray(p, float))
     wm, ws = np.asarray(omega_master, float), np.asarray(omega_slave, float)
     base_m = dbar_master * wm + dbar_slave * p**2 / (4 * ws)

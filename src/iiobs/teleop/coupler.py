@@ -24,8 +24,8 @@ import numpy as np
 from ..errors import ConfigError
 from ..estimators import VelocityEstimator, check_vector
 from ..model.friction import FrictionModel
-from ..realism import Realism, realize
 from ..model.robot import Robot
+from ..realism import Realism, realize
 from .controller import GainCheck, PDGains, check_gains
 from .delay import ConstantDelay, DelayProfile
 from .environment import HumanForce, Wall
@@ -105,11 +105,14 @@ class Teleoperator:
         realism: Realism | None = None,
     ) -> None:
         require_same_nv(master, slave)
-        for role, est, robot in (("master", estimator_master, master),
-                                 ("slave", estimator_slave, slave)):
+        for role, est, robot in (
+            ("master", estimator_master, master),
+            ("slave", estimator_slave, slave),
+        ):
             if not isinstance(est, VelocityEstimator) or est.nv != robot.nv:
-                raise ConfigError(f"{role} estimator must be a VelocityEstimator with nv = "
-                                  f"{robot.nv}")
+                raise ConfigError(
+                    f"{role} estimator must be a VelocityEstimator with nv = {robot.nv}"
+                )
         if estimator_master is estimator_slave:
             raise ConfigError("master and slave need an estimator each (the same object twice)")
         self.nv = master.nv
@@ -117,8 +120,10 @@ class Teleoperator:
         self.p, k_m, k_s = gains.vectors(self.nv)
         self.delay_master = delay_master or ConstantDelay(0.0)
         self.delay_slave = delay_slave or ConstantDelay(0.0)
-        for name, profile in (("delay_master", self.delay_master),
-                              ("delay_slave", self.delay_slave)):
+        for name, profile in (
+            ("delay_master", self.delay_master),
+            ("delay_slave", self.delay_slave),
+        ):
             if not isinstance(profile, DelayProfile):
                 raise ConfigError(f"{name} must be a DelayProfile, got {type(profile).__name__}")
         self.human, self.wall = human, wall
@@ -126,10 +131,10 @@ class Teleoperator:
         self.gravity_compensation = gravity_compensation
         self.realism = realism if realism is not None and not realism.is_ideal else None
         sides = []
-        for role, robot, est, k, frame in (("master", master, estimator_master, k_m,
-                                            human.frame if human else None),
-                                           ("slave", slave, estimator_slave, k_s,
-                                            wall.frame if wall else None)):
+        for role, robot, est, k, frame in (
+            ("master", master, estimator_master, k_m, human.frame if human else None),
+            ("slave", slave, estimator_slave, k_s, wall.frame if wall else None),
+        ):
             plant, friction = robot, None
             if self.realism is not None:
                 plant, friction = realize(self.realism, robot, role)
@@ -177,15 +182,27 @@ class Teleoperator:
         start = self.start(q0_master, q0_slave, v0_master, v0_slave, init_master, init_slave)
         return self.run(plan, start, progress, label, engine)
 
-    def run(self, plan: RunPlan, start: Start, progress: bool = False, label: str = "",
-            engine: str = "auto") -> TeleopResult:
+    def run(
+        self,
+        plan: RunPlan,
+        start: Start,
+        progress: bool = False,
+        label: str = "",
+        engine: str = "auto",
+    ) -> TeleopResult:
         """Run ``plan`` from ``start`` (see :meth:`simulate`)."""
         from .engine import simulate
 
         return simulate([self], plan, [start], progress, label, engine)[0]
 
-    def plan(self, duration: float, control_dt: float, plant_dt: float | None, log_every: int,
-             integrator: str) -> RunPlan:
+    def plan(
+        self,
+        duration: float,
+        control_dt: float,
+        plant_dt: float | None,
+        log_every: int,
+        integrator: str,
+    ) -> RunPlan:
         """The checked timing of a run (see :meth:`simulate` for the arguments)."""
         if not (math.isfinite(duration) and duration > 0):
             raise ConfigError(f"duration must be a positive number of seconds, got {duration!r}")
@@ -198,41 +215,61 @@ class Teleoperator:
         if not (isinstance(log_every, int) and log_every >= 1):
             raise ConfigError(f"log_every must be a positive integer, got {log_every!r}")
         if integrator not in INTEGRATORS:
-            raise ConfigError(f"integrator must be one of {', '.join(INTEGRATORS)}, "
-                              f"got {integrator!r}")
+            raise ConfigError(
+                f"integrator must be one of {', '.join(INTEGRATORS)}, got {integrator!r}"
+            )
         substeps = max(1, int(round(control_dt / plant_dt)))
         steps = int(round(duration / control_dt))
-        return RunPlan(duration, control_dt, control_dt / substeps, substeps, steps, log_every,
-                       integrator)
+        return RunPlan(
+            duration, control_dt, control_dt / substeps, substeps, steps, log_every, integrator
+        )
 
-    def start(self, q0_master=None, q0_slave=None, v0_master=None, v0_slave=None,
-              init_master: dict | None = None, init_slave: dict | None = None) -> Start:
+    def start(
+        self,
+        q0_master=None,
+        q0_slave=None,
+        v0_master=None,
+        v0_slave=None,
+        init_master: dict | None = None,
+        init_slave: dict | None = None,
+    ) -> Start:
         """The checked initial state (defaults: the reference configurations, at rest)."""
         n, m, s = self.nv, self.master, self.slave
 
         def vec(name, value, default):
             return check_vector(name, default if value is None else value, n).copy()
 
-        return Start(vec("q0_master", q0_master, m.robot.q_reference),
-                     vec("q0_slave", q0_slave, s.robot.q_reference),
-                     vec("v0_master", v0_master, np.zeros(n)),
-                     vec("v0_slave", v0_slave, np.zeros(n)),
-                     dict(init_master or {}), dict(init_slave or {}))
+        return Start(
+            vec("q0_master", q0_master, m.robot.q_reference),
+            vec("q0_slave", q0_slave, s.robot.q_reference),
+            vec("v0_master", v0_master, np.zeros(n)),
+            vec("v0_slave", v0_slave, np.zeros(n)),
+            dict(init_master or {}),
+            dict(init_slave or {}),
+        )
 
     def run_info(self, plan: RunPlan, t: np.ndarray, wall: float, engine: str) -> dict:
         """The ``info`` of a run's result: what was run, on which driver, how long it took
         (wall, s)."""
         m, s = self.master, self.slave
         return {
-            "master": m.robot.name, "slave": s.robot.name, "nv": self.nv,
-            "estimator_master": m.estimator.name, "estimator_slave": s.estimator.name,
-            "duration": plan.duration, "simulated": float(t[-1]) if t.size else 0.0,
-            "control_dt": plan.control_dt, "plant_dt": plan.h, "integrator": plan.integrator,
-            "engine": engine, "wall_clock_s": wall,
+            "master": m.robot.name,
+            "slave": s.robot.name,
+            "nv": self.nv,
+            "estimator_master": m.estimator.name,
+            "estimator_slave": s.estimator.name,
+            "duration": plan.duration,
+            "simulated": float(t[-1]) if t.size else 0.0,
+            "control_dt": plan.control_dt,
+            "plant_dt": plan.h,
+            "integrator": plan.integrator,
+            "engine": engine,
+            "wall_clock_s": wall,
             "realtime_factor": (float(t[-1]) / wall) if wall > 0 and t.size else None,
             "gains": {"p": self.p.tolist(), "k_master": m.k.tolist(), "k_slave": s.k.tolist()},
             "gain_condition": self.gain_check.as_dict(),
-            "dbar_master": self.delay_master.dbar, "dbar_slave": self.delay_slave.dbar,
+            "dbar_master": self.delay_master.dbar,
+            "dbar_slave": self.delay_slave.dbar,
             "measure_interaction": self.measure_interaction,
             "realism": None if self.realism is None else self.realism.as_dict(),
         }

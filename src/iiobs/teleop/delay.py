@@ -20,7 +20,10 @@ class DelayProfile:
     d either for an array of times (:meth:`values`, as the built-in profiles do) or for one
     time (``__call__``)."""
 
-    dbar: float
+    @property
+    def dbar(self) -> float:
+        """The largest delay (s): the bound Eq. 14 is checked with."""
+        raise NotImplementedError
 
     def __call__(self, t: float) -> float:
         if type(self).values is DelayProfile.values:
@@ -114,11 +117,14 @@ class SinusoidalDelay(DelayProfile):
 
     def values(self, ts: np.ndarray) -> np.ndarray:
         return self.mean + self.amplitude * np.sin(
-            2 * math.pi * self.frequency_hz * np.asarray(ts, float) + self.phase)
+            2 * math.pi * self.frequency_hz * np.asarray(ts, float) + self.phase
+        )
 
     def describe(self) -> str:
-        return (f"sinusoidal delay {self.mean} + {self.amplitude} sin(2 pi {self.frequency_hz} t"
-                f" + {self.phase}) s")
+        return (
+            f"sinusoidal delay {self.mean} + {self.amplitude} sin(2 pi {self.frequency_hz} t"
+            f" + {self.phase}) s"
+        )
 
 
 class JitterDelay(DelayProfile):
@@ -129,15 +135,19 @@ class JitterDelay(DelayProfile):
     that t - d(t) never runs backwards.
     """
 
-    def __init__(self, mean: float, amplitude: float, bandwidth_hz: float = 2.0,
-                 components: int = 6, seed: int = 0) -> None:
+    def __init__(
+        self,
+        mean: float,
+        amplitude: float,
+        bandwidth_hz: float = 2.0,
+        components: int = 6,
+        seed: int = 0,
+    ) -> None:
         self.mean = _positive("mean", mean)
         self.amplitude = _positive("amplitude", amplitude)
         self.bandwidth_hz = _positive("bandwidth_hz", bandwidth_hz, allow_zero=False)
         if self.amplitude > self.mean:
-            raise ConfigError(
-                f"jitter delay: amplitude {amplitude} > mean {mean} would make d < 0"
-            )
+            raise ConfigError(f"jitter delay: amplitude {amplitude} > mean {mean} would make d < 0")
         slope = 2 * math.pi * self.bandwidth_hz * self.amplitude
         if slope >= 1.0:
             raise ConfigError(
@@ -145,7 +155,9 @@ class JitterDelay(DelayProfile):
                 "could run backwards; lower the bandwidth or the amplitude"
             )
         if not (isinstance(components, int) and components >= 1):
-            raise ConfigError(f"jitter delay: components must be a positive integer, got {components!r}")
+            raise ConfigError(
+                f"jitter delay: components must be a positive integer, got {components!r}"
+            )
         rng = np.random.default_rng(seed)
         self._w = 2 * math.pi * rng.uniform(0.1, 1.0, components) * self.bandwidth_hz
         self._phase = rng.uniform(0, 2 * math.pi, components)
@@ -177,7 +189,9 @@ class TraceDelay(DelayProfile):
             if not (math.isfinite(t[i]) and math.isfinite(d[i])):
                 raise ConfigError(f"{name}: point {i + 1} ({t[i]}, {d[i]}) is not finite")
             if d[i] < 0:
-                raise ConfigError(f"{name}: point {i + 1}: delay {d[i]} s at t = {t[i]} s is negative")
+                raise ConfigError(
+                    f"{name}: point {i + 1}: delay {d[i]} s at t = {t[i]} s is negative"
+                )
             if i and t[i] <= t[i - 1]:
                 raise ConfigError(
                     f"{name}: point {i + 1}: times must increase ({t[i - 1]} then {t[i]})"
@@ -188,10 +202,14 @@ class TraceDelay(DelayProfile):
                     "time, so t - d(t) runs backwards"
                 )
         self._t, self._d = t, d
-        self.dbar = float(d.max())
+        self._dbar = float(d.max())
+
+    @property
+    def dbar(self) -> float:
+        return self._dbar
 
     @classmethod
-    def from_csv(cls, path: str | Path) -> "TraceDelay":
+    def from_csv(cls, path: str | Path) -> TraceDelay:
         """Read rows ``time, delay`` (seconds); a header row is skipped."""
         path = Path(path)
         if not path.is_file():

@@ -23,14 +23,15 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from ..errors import ConfigError, DivergedError
-from ..estimators import FrictionCompensated, builtin
+from ..estimators import FrictionCompensated, NativeEstimator, builtin
 from ..native import Native, OwnHandle, library
 from ..native.lib import log_columns
 from ..progress import Progress
 from ..realism import JointSensor, stream
 from ..realism.config import BLOCK
-from .channel import make_channel
+from .channel import PacketChannel, make_channel
 from .coupler import BLOWUP_POSITION, BLOWUP_VELOCITY, Start, Teleoperator
+from .environment import Wall
 from .result import RunPlan, TeleopResult
 
 #: Control steps per chunk: random numbers are drawn (a block per chunk), progress shown and
@@ -53,8 +54,9 @@ def driver_for(tele: Teleoperator) -> tuple[str, str | None]:
     """("compiled", None), or ("python", why): the driver a run needs."""
     for side in tele.sides:
         if native_estimator(side.estimator) is None:
-            return "python", (f"the {side.role}'s estimator ({type(side.estimator).__name__}) "
-                              "is a Python class")
+            return "python", (
+                f"the {side.role}'s estimator ({type(side.estimator).__name__}) is a Python class"
+            )
     return "compiled", None
 
 
@@ -67,12 +69,20 @@ class _Run:
         n = tele.nv
         self.lib = library()
         run = self.native = Native("run", n)
-        run.set(steps=plan.steps, dt=plan.control_dt, h=plan.h, substeps=plan.substeps,
-                rk4=float(plan.integrator == "rk4"), log_every=plan.log_every,
-                gravity_compensation=float(tele.gravity_compensation),
-                measure_interaction=float(tele.measure_interaction),
-                residual=float(tele.realism is not None), blowup_position=BLOWUP_POSITION,
-                blowup_velocity=BLOWUP_VELOCITY, p=tele.p)
+        run.set(
+            steps=plan.steps,
+            dt=plan.control_dt,
+            h=plan.h,
+            substeps=plan.substeps,
+            rk4=float(plan.integrator == "rk4"),
+            log_every=plan.log_every,
+            gravity_compensation=float(tele.gravity_compensation),
+            measure_interaction=float(tele.measure_interaction),
+            residual=float(tele.realism is not None),
+            blowup_position=BLOWUP_POSITION,
+            blowup_velocity=BLOWUP_VELOCITY,
+            p=tele.p,
+        )
         realism = tele.realism
         seed = realism.seed if realism is not None else 0
         sensor_spec = None if realism is None or realism.sensor.is_ideal else realism.sensor
@@ -91,22 +101,45 @@ class _Run:
             self.lib.run_handles(run.ptr, s, robot.value, plant.value)
             force = tele.human if s == 0 else tele.wall
             kind = NO_INTERACTION if force is None else (HUMAN if s == 0 else WALL)
-            run.set(**{f"k_{role}": side.k, f"q_{role}": q0[s], f"v_{role}": v0[s],
-                       f"interaction_{role}": kind, f"frame_{role}": side.frame_id})
-            if kind == WALL:
-                run.set(**{f"point_{role}": force.point, f"normal_{role}": force.normal,
-                           f"stiffness_{role}": force.stiffness, f"damping_{role}": force.damping})
+            run.set(
+                **{
+                    f"k_{role}": side.k,
+                    f"q_{role}": q0[s],
+                    f"v_{role}": v0[s],
+                    f"interaction_{role}": kind,
+                    f"frame_{role}": side.frame_id,
+                }
+            )
+            if isinstance(force, Wall):
+                run.set(
+                    **{
+                        f"point_{role}": force.point,
+                        f"normal_{role}": force.normal,
+                        f"stiffness_{role}": force.stiffness,
+                        f"damping_{role}": force.damping,
+                    }
+                )
             est = native_estimator(side.estimator)
             self.external.append(est is None)
             self._attach(f"estimator_{role}", est)
-            sensor = None if sensor_spec is None else JointSensor(
-                sensor_spec, n, plan.control_dt, stream(seed, f"sensor_{role}"))
+            sensor = (
+                None
+                if sensor_spec is None
+                else JointSensor(sensor_spec, n, plan.control_dt, stream(seed, f"sensor_{role}"))
+            )
             self.sensors.append(sensor)
             self._attach(f"sensor_{role}", None if sensor is None else sensor.native)
-            self._attach(f"friction_{role}", None if side.friction is None else side.friction.native)
-            channel = make_channel(profiles[s], q0[s], channel_spec,
-                                   None if channel_spec is None or channel_spec.is_ideal
-                                   else stream(seed, f"channel_{role}"))
+            self._attach(
+                f"friction_{role}", None if side.friction is None else side.friction.native
+            )
+            channel = make_channel(
+                profiles[s],
+                q0[s],
+                channel_spec,
+                None
+                if channel_spec is None or channel_spec.is_ideal
+                else stream(seed, f"channel_{role}"),
+            )
             self.channels.append(channel)
             self._attach(f"channel_{role}", channel.native)
         if self.lib.run_prepare(run.ptr):
@@ -114,13 +147,17 @@ class _Run:
         self.lib.run_rows(run.ptr, CHUNK)
         self.status = run.view("status")
         # fixed-size state: these views stay valid for the run's life
-        self._views = {(name, s): run.view(f"{name}_{role}") for s, role in enumerate(ROLES)
-                       for name in ("y", "u_meas", "v", "q", "dt_told", "xh_external")}
+        self._views = {
+            (name, s): run.view(f"{name}_{role}")
+            for s, role in enumerate(ROLES)
+            for name in ("y", "u_meas", "v", "q", "dt_told", "xh_external")
+        }
         self.diverged_in_python: DivergedError | None = None
 
     def _attach(self, slot: str, component: Native | None) -> None:
-        if self.lib.run_attach(self.native.ptr, slot.encode(),
-                               None if component is None else component.ptr):
+        if self.lib.run_attach(
+            self.native.ptr, slot.encode(), None if component is None else component.ptr
+        ):
             raise ConfigError(f"engine: cannot attach {slot}")
 
     def side_view(self, name: str, s: int) -> np.ndarray:
@@ -139,7 +176,8 @@ class _Run:
         if tele.human is not None:
             h = plan.h
             stages = (ts[:, None] + np.arange(plan.substeps) * h)[:, :, None] + np.array(
-                [0.0, 0.5 * h, h])
+                [0.0, 0.5 * h, h]
+            )
             table = self.native.view("human_master")
             table[: stages.size * 3] = tele.human.forces(stages).ravel()
         self.native.set(chunk_start=k0)
@@ -168,13 +206,20 @@ class _Run:
             if k == 0 or math.isnan(dt) or self.status[0] != RUNNING:
                 continue
             try:
-                xh = side.estimator.step(self.side_view("y", s).copy(),
-                                         self.side_view("u_meas", s).copy(), dt,
-                                         x_true=self.side_view("v", s).copy())
+                xh = side.estimator.step(
+                    self.side_view("y", s).copy(),
+                    self.side_view("u_meas", s).copy(),
+                    dt,
+                    x_true=self.side_view("v", s).copy(),
+                )
             except DivergedError as exc:
                 self.diverged_in_python = DivergedError(
-                    f"t = {k * self.plan.control_dt:.4f} s: {exc}", k * self.plan.control_dt,
-                    side.role, exc.joint, exc.quantity)
+                    f"t = {k * self.plan.control_dt:.4f} s: {exc}",
+                    k * self.plan.control_dt,
+                    side.role,
+                    exc.joint,
+                    exc.quantity,
+                )
                 return
             self.side_view("xh_external", s)[:] = xh
         lib.run_act(ptr, k)
@@ -182,14 +227,17 @@ class _Run:
     # ---- the result --------------------------------------------------------------------
     def result(self, wall: float, engine: str, interrupted: str | None, batch: int) -> TeleopResult:
         tele, plan, n = self.tele, self.plan, self.tele.nv
-        columns = [(name, n if width == 0 else width) for name, width, residual
-                   in log_columns(self.lib) if tele.realism is not None or not residual]
+        columns = [
+            (name, n if width == 0 else width)
+            for name, width, residual in log_columns(self.lib)
+            if tele.realism is not None or not residual
+        ]
         width = sum(w for _, w in columns)
         logged = int(self.native.get("logged"))
         table = self.native.view("log")[: logged * width].reshape(logged, width)
         series, col = {}, 0
         for name, w in columns:
-            block = table[:, col:col + w]
+            block = table[:, col : col + w]
             series[name] = (block[:, 0] if w == 1 else block).copy()
             col += w
         t = np.arange(logged) * plan.log_every * plan.control_dt
@@ -199,13 +247,19 @@ class _Run:
         if tele.realism is not None:
             info["realism_stats"] = {
                 side.role: {
-                    "sensor": None if self.sensors[s] is None else self.sensors[s].stats(),
-                    "channel_in": (self.channels[1 - s].stats()
-                                   if hasattr(self.channels[1 - s], "stats") else None),
-                    "friction": side.friction.as_dict() if side.friction else None}
-                for s, side in enumerate(tele.sides)}
-        return TeleopResult(t, series, info, divergence=self.divergence(),
-                            interrupted=interrupted if self.running else None)
+                    "sensor": _stats(self.sensors[s]),
+                    "channel_in": _stats(self.channels[1 - s]),
+                    "friction": side.friction.as_dict() if side.friction else None,
+                }
+                for s, side in enumerate(tele.sides)
+            }
+        return TeleopResult(
+            t,
+            series,
+            info,
+            divergence=self.divergence(),
+            interrupted=interrupted if self.running else None,
+        )
 
     def divergence(self) -> DivergedError | None:
         if self.diverged_in_python is not None:
@@ -216,13 +270,16 @@ class _Run:
         if code == CHANNEL_BACKWARDS:
             profile = (self.tele.delay_master, self.tele.delay_slave)[s]
             raise ConfigError(f"{profile.describe()}: t - d(t) went back in time at t = {t} s")
-        if code == ESTIMATOR_FAILED:
+        if code == ESTIMATOR_FAILED:  # only a built-in estimator fails inside the engine
             est = side.estimator
             inner = est.inner if isinstance(est, FrictionCompensated) else est
-            message = inner.failure_message(detail, self.side_view("y", s),
-                                            float(self.side_view("dt_told", s)[0]))
-            return DivergedError(f"t = {t:.4f} s: {message}", t, side.role,
-                                 None if joint < 0 else joint, est.name)
+            assert isinstance(inner, NativeEstimator)
+            message = inner.failure_message(
+                detail, self.side_view("y", s), float(self.side_view("dt_told", s)[0])
+            )
+            return DivergedError(
+                f"t = {t:.4f} s: {message}", t, side.role, None if joint < 0 else joint, est.name
+            )
         if code == BLOWN_UP:
             x = self.side_view("q" if detail == 0 else "v", s)
             what, unit = ("position", "rad") if detail == 0 else ("velocity", "rad/s")
@@ -230,10 +287,17 @@ class _Run:
             if not np.all(np.isfinite(x)):
                 text = f"{side.role} {what} is not finite (joint {name})"
             else:
-                text = (f"{side.role} {what} reached {float(np.abs(x).max()):.3g} {unit} at joint "
-                        f"{name} (blow-up)")
+                text = (
+                    f"{side.role} {what} reached {float(np.abs(x).max()):.3g} {unit} at joint "
+                    f"{name} (blow-up)"
+                )
             return DivergedError(f"t = {t:.4f} s: {text}", t, side.role, joint, what)
         return None
+
+
+def _stats(part) -> dict | None:
+    """A sensor's or a packet channel's statistics; None for an ideal one."""
+    return part.stats() if isinstance(part, (JointSensor, PacketChannel)) else None
 
 
 def log_bytes(plan: RunPlan, nv: int) -> int:
@@ -242,15 +306,22 @@ def log_bytes(plan: RunPlan, nv: int) -> int:
     return plan.n_log * 8 * width
 
 
-def simulate(teles: list[Teleoperator], plan: RunPlan, starts: list[Start],
-             progress: bool = False, label: str = "", engine: str = "auto") -> list[TeleopResult]:
+def simulate(
+    teles: list[Teleoperator],
+    plan: RunPlan,
+    starts: list[Start],
+    progress: bool = False,
+    label: str = "",
+    engine: str = "auto",
+) -> list[TeleopResult]:
     """Run each Teleoperator from its start with the common ``plan``; their results, in order.
     ``engine``: "auto" (the compiled driver for every run that it can run, the Python driver
     for the others), "compiled" (refused, saying why, for a run that needs Python) or
     "python" (every run stepped from Python)."""
     if engine not in Teleoperator.ENGINES:
-        raise ConfigError(f"engine must be one of {', '.join(Teleoperator.ENGINES)}, got "
-                          f"{engine!r}")
+        raise ConfigError(
+            f"engine must be one of {', '.join(Teleoperator.ENGINES)}, got {engine!r}"
+        )
     if len(starts) != len(teles):
         raise ConfigError(f"{len(teles)} runs but {len(starts)} initial states")
     drivers = []
@@ -277,13 +348,16 @@ def simulate(teles: list[Teleoperator], plan: RunPlan, starts: list[Start],
             for group, ptrs in zip(groups, pointers):
                 lib.runs_advance(ptrs, len(group), k0, k1)
             return
-        done = [pool.submit(lib.runs_advance, ptrs, len(group), k0, k1)
-                for group, ptrs in zip(groups, pointers)]
+        done = [
+            pool.submit(lib.runs_advance, ptrs, len(group), k0, k1)
+            for group, ptrs in zip(groups, pointers)
+        ]
         for future in done:
             future.result()
 
-    meter = Progress(label or (f"{len(runs)} runs" if len(runs) > 1 else "run"), plan.steps,
-                     enabled=progress)
+    meter = Progress(
+        label or (f"{len(runs)} runs" if len(runs) > 1 else "run"), plan.steps, enabled=progress
+    )
     interrupted = None
     started = time.perf_counter()
     k0 = 0
@@ -311,14 +385,22 @@ def simulate(teles: list[Teleoperator], plan: RunPlan, starts: list[Start],
             pool.shutdown(wait=True)
     wall = time.perf_counter() - started
     meter.done()
-    return [run.result(wall / len(runs), driver, interrupted, len(runs))
-            for run, driver in zip(runs, drivers)]
+    return [
+        run.result(wall / len(runs), driver, interrupted, len(runs))
+        for run, driver in zip(runs, drivers)
+    ]
 
 
-def simulate_batch(teles: list[Teleoperator], duration: float, control_dt: float = 1e-3,
-                   plant_dt: float | None = None, initial: list[dict] | None = None,
-                   log_every: int = 1, integrator: str = "rk4",
-                   progress: bool = False) -> list[TeleopResult]:
+def simulate_batch(
+    teles: list[Teleoperator],
+    duration: float,
+    control_dt: float = 1e-3,
+    plant_dt: float | None = None,
+    initial: list[dict] | None = None,
+    log_every: int = 1,
+    integrator: str = "rk4",
+    progress: bool = False,
+) -> list[TeleopResult]:
     """Run several Teleoperators (any arms) with the timing of :meth:`Teleoperator.simulate`
     (same arguments) in one call of the engine; ``initial``: per run, the keyword arguments of
     its :meth:`~Teleoperator.start` (``q0_master``, ``v0_slave``, ``init_master``, ...). Each

@@ -9,7 +9,7 @@ runs as written; the wall's spring-damper law is the engine's.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -43,6 +43,7 @@ class HumanForce:
     offset: float = 1.0
     frequency_hz: float = 1.0 / 40.0
     frame: str | None = None
+    _axis: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         axis = _direction("human axis", self.axis)
@@ -54,7 +55,9 @@ class HumanForce:
 
     def magnitude(self, t):
         """offset + amplitude sin(2 pi f t) (N), for a time or an array of times (s)."""
-        return self.offset + self.amplitude * np.sin(2 * math.pi * self.frequency_hz * np.asarray(t))
+        return self.offset + self.amplitude * np.sin(
+            2 * math.pi * self.frequency_hz * np.asarray(t)
+        )
 
     def force(self, t: float) -> np.ndarray:
         """F_h(t) (N, world)."""
@@ -80,6 +83,8 @@ class Wall:
     stiffness: float = 1000.0
     damping: float = 100.0
     frame: str | None = None
+    _point: np.ndarray = field(init=False, repr=False, compare=False)
+    _normal: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         p = np.asarray(self.point, float)
@@ -93,9 +98,11 @@ class Wall:
         _nonneg("wall stiffness", self.stiffness)
         _nonneg("wall damping", self.damping)
         if type(self).force is not Wall.force:
-            raise ConfigError(f"{type(self).__name__}: the wall's force law is the engine's "
-                              "(a spring-damper: stiffness, damping); a subclass cannot "
-                              "replace force()")
+            raise ConfigError(
+                f"{type(self).__name__}: the wall's force law is the engine's "
+                "(a spring-damper: stiffness, damping); a subclass cannot "
+                "replace force()"
+            )
 
     def penetration(self, position: np.ndarray) -> float:
         """Depth (m) of ``position`` inside the wall; <= 0 outside."""
@@ -108,7 +115,13 @@ class Wall:
 
         pos, vel = (np.ascontiguousarray(x, dtype=float) for x in (position, velocity))
         out = np.zeros(3)
-        library().wall_force(self._point.ctypes.data, self._normal.ctypes.data,
-                             float(self.stiffness), float(self.damping), pos.ctypes.data,
-                             vel.ctypes.data, out.ctypes.data)
+        library().wall_force(
+            self._point.ctypes.data,
+            self._normal.ctypes.data,
+            float(self.stiffness),
+            float(self.damping),
+            pos.ctypes.data,
+            vel.ctypes.data,
+            out.ctypes.data,
+        )
         return out

@@ -23,12 +23,15 @@ def _rms(x: np.ndarray) -> float:
 def estimation_error(result: TeleopResult) -> np.ndarray:
     """Per sample, the larger of the two sides' |x - xh| (Euclidean, rad/s)."""
     s = result.series
-    return np.maximum(np.linalg.norm(s["qd_master"] - s["xh_master"], axis=1),
-                      np.linalg.norm(s["qd_slave"] - s["xh_slave"], axis=1))
+    return np.maximum(
+        np.linalg.norm(s["qd_master"] - s["xh_master"], axis=1),
+        np.linalg.norm(s["qd_slave"] - s["xh_slave"], axis=1),
+    )
 
 
-def phase_masks(result: TeleopResult, settle: float = 0.5,
-                window: float = 0.5) -> dict[str, np.ndarray]:
+def phase_masks(
+    result: TeleopResult, settle: float = 0.5, window: float = 0.5
+) -> dict[str, np.ndarray]:
     """Samples by phase, after the first ``settle`` s: ``transition`` the ``window`` s after
     each contact change (impact with the wall, release), ``free`` the rest."""
     t, contact = result.t, result.series["contact"] > 0
@@ -59,7 +62,7 @@ def run_metrics(result: TeleopResult, settle: float = 0.5) -> dict:
         out = []
         for ts in SAMPLE_TIMES:
             if ts <= t[-1] + 1e-9:
-                out.append(s[name][min(np.searchsorted(t, ts - 1e-9), t.size - 1)].tolist())
+                out.append(s[name][min(int(np.searchsorted(t, ts - 1e-9)), t.size - 1)].tolist())
         return out
 
     kx = np.concatenate([s["kx_master"], s["kx_slave"]])
@@ -71,7 +74,9 @@ def run_metrics(result: TeleopResult, settle: float = 0.5) -> dict:
         "sync_error_max": float(sync.max()),
         "sync_error_rms": _rms(sync),
         "contact_time": float(t[contact[0]]) if contact.size else None,
-        "contact_duration_s": float(contact.size * (t[1] - t[0])) if contact.size and t.size > 1 else 0.0,
+        "contact_duration_s": float(contact.size * (t[1] - t[0]))
+        if contact.size and t.size > 1
+        else 0.0,
         "released": bool(contact.size and contact[-1] < t.size - 1),
         "q_master_at_contact": s["q_master"][contact[0]].tolist() if contact.size else None,
         "q_master": sample("q_master"),
@@ -90,15 +95,18 @@ def run_metrics(result: TeleopResult, settle: float = 0.5) -> dict:
             r_min=_finite_or_none(np.nanmin([s["r_master"].min(), s["r_slave"].min()])),
             r_max=_finite_or_none(np.nanmax([s["r_master"].max(), s["r_slave"].max()])),
             sigma_hat_min=_finite_or_none(
-                np.nanmin([s["sigma_hat_master"].min(), s["sigma_hat_slave"].min()])),
+                np.nanmin([s["sigma_hat_master"].min(), s["sigma_hat_slave"].min()])
+            ),
             kx_min=_finite_or_none(np.nanmin(kx)),
             kx_max=_finite_or_none(np.nanmax(kx)),
             ks_min=_finite_or_none(np.nanmin(ks)),
             ks_max=_finite_or_none(np.nanmax(ks)),
         )
     elif result.info["estimator_master"] != "state":
-        metrics.update(est_error_max_after_0p5s=float(est[after].max()) if after.any() else None,
-                       est_error_rms=_rms(est))
+        metrics.update(
+            est_error_max_after_0p5s=float(est[after].max()) if after.any() else None,
+            est_error_rms=_rms(est),
+        )
     if "est_error_rms" in metrics:
         for phase, mask in phase_masks(result, settle).items():
             metrics[f"est_error_rms_{phase}"] = _rms(est[mask]) if mask.any() else None
@@ -115,9 +123,11 @@ def realism_metrics(result: TeleopResult) -> dict:
     for role, stats in result.info["realism_stats"].items():
         residual = result.series[f"torque_residual_{role}"]
         per_joint = np.sqrt(np.mean(residual**2, axis=0))
-        out[role] = {**{k: v for k, v in stats.items() if k != "friction"},
-                     "torque_residual_rms": per_joint.tolist(),
-                     "torque_residual_rms_max": float(per_joint.max())}
+        out[role] = {
+            **{k: v for k, v in stats.items() if k != "friction"},
+            "torque_residual_rms": per_joint.tolist(),
+            "torque_residual_rms_max": float(per_joint.max()),
+        }
     return out
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -51,7 +52,7 @@ class TeleopResult:
     def diverged(self) -> str | None:
         return None if self.divergence is None else str(self.divergence)
 
-    def raise_if_diverged(self) -> "TeleopResult":
+    def raise_if_diverged(self) -> TeleopResult:
         """This result, or its :class:`~iiobs.errors.DivergedError` raised."""
         if self.divergence is not None:
             raise self.divergence
@@ -62,11 +63,14 @@ class TeleopResult:
         directory = Path(directory)
         directory.mkdir(parents=True, exist_ok=True)
         npz = directory / f"{stem}.npz"
-        np.savez_compressed(npz, t=self.t, **self.series)
+        arrays: dict[str, Any] = {"t": self.t, **self.series}
+        np.savez_compressed(npz, **arrays)
         columns, data = ["t"], [self.t[:, None]]
         for name, arr in self.series.items():
             arr2 = arr.reshape(arr.shape[0], -1)
-            columns += [name] if arr2.shape[1] == 1 else [f"{name}_{i}" for i in range(arr2.shape[1])]
+            columns += (
+                [name] if arr2.shape[1] == 1 else [f"{name}_{i}" for i in range(arr2.shape[1])]
+            )
             data.append(arr2)
         table = np.hstack(data)
         path = directory / f"{stem}.csv"

@@ -5,5 +5,13 @@ from .grid import Point, Sweep, load_sweep, parse_sweep
 from .runner import run_sweep, simulate_points
 from .summary import aggregate, write_summary
 
-__all__ = ["Point", "Sweep", "aggregate", "load_sweep", "parse_sweep", "run_sweep",
-           "simulate_points", "write_summary"]
+__all__ = [
+    "Point",
+    "Sweep",
+    "aggregate",
+    "load_sweep",
+    "parse_sweep",
+    "run_sweep",
+    "simulate_points",
+    "write_summary",
+]

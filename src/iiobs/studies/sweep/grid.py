@@ -41,9 +41,19 @@ from ...schema import read_toml
 NAMED_AXES = ("robot", "estimator", "realism", "seed", "rate")
 
 #: Metrics a point records (from :func:`iiobs.metrics.run_metrics`), and their defaults.
-METRICS = ("est_error_rms", "est_error_max_after_0p5s", "est_error_rms_free",
-           "est_error_rms_transition", "sync_error_rms", "sync_error_max", "torque_peak",
-           "contact_time", "max_joint_motion", "kx_max", "ks_max")
+METRICS = (
+    "est_error_rms",
+    "est_error_max_after_0p5s",
+    "est_error_rms_free",
+    "est_error_rms_transition",
+    "sync_error_rms",
+    "sync_error_max",
+    "torque_peak",
+    "contact_time",
+    "max_joint_motion",
+    "kx_max",
+    "ks_max",
+)
 DEFAULT_METRICS = ("est_error_rms", "sync_error_rms", "torque_peak")
 
 
@@ -66,15 +76,24 @@ class Point:
     @property
     def digest(self) -> str:
         """A hash of everything the run depends on: a changed point has another digest."""
-        text = json.dumps({"scenario": self.scenario, "estimator": self.estimator,
-                           "duration": self.duration}, sort_keys=True, default=str)
+        text = json.dumps(
+            {"scenario": self.scenario, "estimator": self.estimator, "duration": self.duration},
+            sort_keys=True,
+            default=str,
+        )
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def task(self) -> dict:
         """What a worker needs (plain data, so it crosses processes and Dask)."""
-        return {"key": self.key, "values": self.values, "scenario": self.scenario,
-                "source": self.source, "estimator": self.estimator, "duration": self.duration,
-                "digest": self.digest}
+        return {
+            "key": self.key,
+            "values": self.values,
+            "scenario": self.scenario,
+            "source": self.source,
+            "estimator": self.estimator,
+            "duration": self.duration,
+            "digest": self.digest,
+        }
 
 
 @dataclass
@@ -126,12 +145,13 @@ def load_sweep(path: str | Path) -> Sweep:
 
 def parse_sweep(data: dict, source: str, folder: Path = Path(".")) -> Sweep:
     """Check a sweep table and expand it into points (the product of its axes)."""
-    allowed = {"name", "duration", "metrics", "knobs_from", "estimator", "base", "axes",
-               "group_by"}
+    allowed = {"name", "duration", "metrics", "knobs_from", "estimator", "base", "axes", "group_by"}
     unknown = set(data) - allowed
     if unknown:
-        raise ConfigError(f"{source}: unknown key(s) {', '.join(sorted(unknown))} (allowed: "
-                         f"{', '.join(sorted(allowed))})")
+        raise ConfigError(
+            f"{source}: unknown key(s) {', '.join(sorted(unknown))} (allowed: "
+            f"{', '.join(sorted(allowed))})"
+        )
     axes = data.get("axes")
     if not isinstance(axes, dict) or not axes:
         raise ConfigError(f"{source}: [axes] must name at least one axis (e.g. seed = [0, 1])")
@@ -146,12 +166,14 @@ def parse_sweep(data: dict, source: str, folder: Path = Path(".")) -> Sweep:
     metrics = tuple(data.get("metrics", DEFAULT_METRICS))
     bad = [m for m in metrics if m not in METRICS]
     if bad:
-        raise ConfigError(f"{source}: unknown metric(s) {', '.join(bad)} (choose from "
-                         f"{', '.join(METRICS)})")
+        raise ConfigError(
+            f"{source}: unknown metric(s) {', '.join(bad)} (choose from {', '.join(METRICS)})"
+        )
     default_estimator = data.get("estimator", "observer")
     if default_estimator not in KINDS:
-        raise ConfigError(f"{source}: estimator {default_estimator!r} is not one of "
-                         f"{', '.join(KINDS)}")
+        raise ConfigError(
+            f"{source}: estimator {default_estimator!r} is not one of {', '.join(KINDS)}"
+        )
     base = data.get("base", {})
     if not isinstance(base, dict):
         raise ConfigError(f"{source}: [base] must be a table of scenario keys")
@@ -171,17 +193,36 @@ def parse_sweep(data: dict, source: str, folder: Path = Path(".")) -> Sweep:
             raise ConfigError(f"{source}: group_by names '{axis}', which is not an axis")
     flat = _flatten(base)
     _check_axes(axes, base_file, flat, default_estimator, duration, knobs_doc, source, folder)
-    points = [_point(dict(zip(axes, combo)), base_file, flat, default_estimator, duration,
-                     knobs_doc, source, folder) for combo in itertools.product(*axes.values())]
+    points = [
+        _point(
+            dict(zip(axes, combo)),
+            base_file,
+            flat,
+            default_estimator,
+            duration,
+            knobs_doc,
+            source,
+            folder,
+        )
+        for combo in itertools.product(*axes.values())
+    ]
     seen: dict[str, dict] = {}
     for point in points:
         if point.key in seen:
-            raise ConfigError(f"{source}: points {seen[point.key]} and {point.values} would share "
-                             f"the result file {point.key}.json (values that differ only in "
-                             "their folder or punctuation): rename one")
+            raise ConfigError(
+                f"{source}: points {seen[point.key]} and {point.values} would share "
+                f"the result file {point.key}.json (values that differ only in "
+                "their folder or punctuation): rename one"
+            )
         seen[point.key] = point.values
-    return Sweep(str(data.get("name", Path(source).stem)), {k: list(v) for k, v in axes.items()},
-                 points, metrics, source, group_by)
+    return Sweep(
+        str(data.get("name", Path(source).stem)),
+        {k: list(v) for k, v in axes.items()},
+        points,
+        metrics,
+        source,
+        group_by,
+    )
 
 
 def _check_axes(axes, base_file, base, estimator, duration, knobs_doc, source, folder) -> None:
@@ -193,15 +234,28 @@ def _check_axes(axes, base_file, base, estimator, duration, knobs_doc, source, f
     for axis, values in axes.items():
         for value in values:
             try:
-                point = _point({**first, axis: value}, base_file, base, estimator, duration,
-                               knobs_doc, source, folder)
-                if axis == "robot" or (axis == "seed" and "robot" not in axes and value ==
-                                       values[0]):
+                point = _point(
+                    {**first, axis: value},
+                    base_file,
+                    base,
+                    estimator,
+                    duration,
+                    knobs_doc,
+                    source,
+                    folder,
+                )
+                if axis == "robot" or (
+                    axis == "seed" and "robot" not in axes and value == values[0]
+                ):
                     rob = point.scenario["robots"]
                     with warnings.catch_warnings():
                         warnings.simplefilter("ignore")
-                        load_robot(rob["master"], locked_joints=rob.get("locked_joints", []),
-                                   chain=rob.get("chain"), frame=rob.get("frame"))
+                        load_robot(
+                            rob["master"],
+                            locked_joints=rob.get("locked_joints", []),
+                            chain=rob.get("chain"),
+                            frame=rob.get("frame"),
+                        )
             except IiobsError as exc:
                 raise ConfigError(f"{source}: axis {axis} = {value!r}: {exc}") from None
 
@@ -217,12 +271,21 @@ def _knobs_document(path: Path, load_tuned) -> dict:
     return {"path": str(path), **doc}
 
 
-def _point(values: dict, base_file, base: dict, estimator: str, duration, knobs_doc,
-           source: str, folder: Path) -> Point:
+def _point(
+    values: dict,
+    base_file,
+    base: dict,
+    estimator: str,
+    duration,
+    knobs_doc,
+    source: str,
+    folder: Path,
+) -> Point:
     robot = values.get("robot")
     if base_file is not None:
-        scenario = load_scenario(Path(base_file) if Path(base_file).is_absolute()
-                                 else folder / base_file)
+        scenario = load_scenario(
+            Path(base_file) if Path(base_file).is_absolute() else folder / base_file
+        )
         if robot is not None:
             scenario.values["robots"]["master"] = robot
     elif robot is not None:
@@ -258,11 +321,14 @@ def _knobs_for(doc: dict, values: dict, table: dict, source: str) -> dict:
     preset = table["realism"].get("preset", "ideal")
     per_robot = doc.get(robot, doc.get("*"))
     if not isinstance(per_robot, dict):
-        raise ConfigError(f"{source}: knobs_from {doc.get('path', '')} has no knobs for robot "
-                         f"'{robot}'")
+        raise ConfigError(
+            f"{source}: knobs_from {doc.get('path', '')} has no knobs for robot '{robot}'"
+        )
     tuned = per_robot.get(preset, per_robot.get("*"))
     if not isinstance(tuned, dict) or "knobs" not in tuned:
-        raise ConfigError(f"{source}: knobs_from {doc.get('path', '')} has no knobs for "
-                         f"{robot} under realism '{preset}'")
+        raise ConfigError(
+            f"{source}: knobs_from {doc.get('path', '')} has no knobs for "
+            f"{robot} under realism '{preset}'"
+        )
     scenario = parse_scenario(copy.deepcopy(table), source)
     return tuned_knobs(tuned, f"{source}: knobs_from", scenario)

@@ -21,13 +21,16 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from multiprocessing import get_context
 from pathlib import Path
 
-from ...progress import Progress
 from ...errors import ConfigError, IiobsError
+from ...progress import Progress
 from ...schema import json_default
+from ...teleop import TeleopResult
 from .grid import METRICS, Point, Sweep
 
 
-def simulate_points(tasks: list[dict], setups: list | None = None) -> list[tuple[dict, object]]:
+def simulate_points(
+    tasks: list[dict], setups: list | None = None
+) -> list[tuple[dict, TeleopResult | None]]:
     """Run points in this process: for each, (its result document, the run or None). Points
     that share a timing run in shared calls of the engine
     (:func:`iiobs.scenario.run_prepared`), each with the result it gets alone. ``setups``: the
@@ -36,8 +39,16 @@ def simulate_points(tasks: list[dict], setups: list | None = None) -> list[tuple
     from ...scenario import parse_scenario, prepare_run, resolve, run_prepared
 
     start = time.perf_counter()
-    docs = [{"key": t["key"], "values": t["values"], "digest": t["digest"],
-             "estimator": t["estimator"], "scenario": t["scenario"]} for t in tasks]
+    docs = [
+        {
+            "key": t["key"],
+            "values": t["values"],
+            "digest": t["digest"],
+            "estimator": t["estimator"],
+            "scenario": t["scenario"],
+        }
+        for t in tasks
+    ]
     caught: list[list] = [[] for _ in tasks]
     prepared = {}
     for i, task in enumerate(tasks):
@@ -46,8 +57,7 @@ def simulate_points(tasks: list[dict], setups: list | None = None) -> list[tuple
             try:
                 setup = setups[i] if setups is not None else None
                 if setup is None:
-                    setup = resolve(parse_scenario(copy.deepcopy(task["scenario"]),
-                                                   task["source"]))
+                    setup = resolve(parse_scenario(copy.deepcopy(task["scenario"]), task["source"]))
                 prepared[i] = prepare_run(setup, task["estimator"], task["duration"])
             except IiobsError as exc:
                 docs[i].update(status="failed", reason=str(exc), metrics={}, timing={})
@@ -63,8 +73,11 @@ def simulate_points(tasks: list[dict], setups: list | None = None) -> list[tuple
         docs[i]["metrics"] = {k: m.get(k) for k in METRICS}
         docs[i]["status"] = "ok" if run.diverged is None else "diverged"
         docs[i]["reason"] = None if run.diverged is None else f"diverged at {run.diverged}"
-        docs[i]["timing"] = {"wall_s": m["wall_s"], "realtime_factor": m["realtime_factor"],
-                             "engine": run.info["engine"]}
+        docs[i]["timing"] = {
+            "wall_s": m["wall_s"],
+            "realtime_factor": m["realtime_factor"],
+            "engine": run.info["engine"],
+        }
     share = (time.perf_counter() - start) / max(len(tasks), 1)
     for doc, found in zip(docs, caught):
         doc["warnings"] = sorted({str(w.message) for w in found + during})
@@ -116,15 +129,22 @@ class SweepProgress:
         minutes = self.meter.elapsed / 60
         rate = self.ran / minutes if minutes > 0 else float("inf")
         left = (self.total - self.done) / rate if rate > 0 else float("inf")
-        self.meter.note(f"{self.done}/{self.total} done ({self.diverged} diverged, "
-                        f"{self.failed} failed), {rate:.3g} points/min, about {left:.2g} min "
-                        f"left  [{doc['key']}: {doc['status']}]")
+        self.meter.note(
+            f"{self.done}/{self.total} done ({self.diverged} diverged, "
+            f"{self.failed} failed), {rate:.3g} points/min, about {left:.2g} min "
+            f"left  [{doc['key']}: {doc['status']}]"
+        )
         if self.done == self.total and self.meter.tty and self.meter.enabled:
             print(file=sys.stderr)
 
 
-def run_sweep(sweep: Sweep, out: str | Path, workers: int | None = None,
-              dask: str | None = None, progress: bool = True) -> list[dict]:
+def run_sweep(
+    sweep: Sweep,
+    out: str | Path,
+    workers: int | None = None,
+    dask: str | None = None,
+    progress: bool = True,
+) -> list[dict]:
     """Run the points of ``sweep`` not yet done in ``out`` (``workers`` processes, default all
     cores; ``dask``: a scheduler address, or "local" for a LocalCluster of ``workers``
     processes). Returns every point's result, in the sweep's order."""
@@ -133,8 +153,12 @@ def run_sweep(sweep: Sweep, out: str | Path, workers: int | None = None,
     todo = [p for p in sweep.points if done[p.key] is None]
     track = SweepProgress(len(sweep.points), len(sweep.points) - len(todo), enabled=progress)
     if progress:
-        print(f"sweep {sweep.name}: {len(sweep.points)} points, {track.done} already done, "
-              f"{len(todo)} to run", file=sys.stderr, flush=True)
+        print(
+            f"sweep {sweep.name}: {len(sweep.points)} points, {track.done} already done, "
+            f"{len(todo)} to run",
+            file=sys.stderr,
+            flush=True,
+        )
     workers = workers or os.cpu_count() or 1
 
     def finished(doc: dict) -> None:
@@ -154,7 +178,8 @@ def run_sweep(sweep: Sweep, out: str | Path, workers: int | None = None,
                     finished(doc)
         else:
             _run_pool(work, workers, finished)
-    return [done[p.key] for p in sweep.points]
+    results = [done[p.key] for p in sweep.points]
+    return [doc for doc in results if doc is not None]
 
 
 def _run_pool(work: list[list[Point]], workers: int, finished) -> None:
@@ -176,22 +201,30 @@ def _run_dask(work: list[list[Point]], address: str, workers: int, finished) -> 
     try:
         from distributed import Client, LocalCluster, as_completed
     except ImportError:
-        raise ConfigError("--dask needs the 'distributed' package (pip install "
-                         "'iiobs[dask]')") from None
+        raise ConfigError(
+            "--dask needs the 'distributed' package (pip install 'iiobs[dask]')"
+        ) from None
     cluster = None
     try:
         if address == "local":
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=None)
+            cluster = LocalCluster(
+                n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
+            )
             client = Client(cluster)
         else:
             client = Client(address, timeout="10s")
     except OSError as exc:
         raise ConfigError(f"--dask {address}: cannot reach the scheduler ({exc})") from None
     try:
-        futures = [client.submit(run_points, [p.task() for p in batch],
-                                 key=f"iiobs-{batch[0].key}-{batch[0].digest}-{len(batch)}",
-                                 pure=False) for batch in work]
+        futures = [
+            client.submit(
+                run_points,
+                [p.task() for p in batch],
+                key=f"iiobs-{batch[0].key}-{batch[0].digest}-{len(batch)}",
+                pure=False,
+            )
+            for batch in work
+        ]
         for future in as_completed(futures):
             for doc in future.result():
                 finished(doc)

@@ -29,11 +29,16 @@ def aggregate(sweep: Sweep, results: list[dict]) -> list[dict]:
     for key, docs in groups.items():
         ok = [d for d in docs if d["status"] == "ok"]
         for metric in sweep.metrics:
-            values = np.array([d["metrics"][metric] for d in ok
-                               if d["metrics"].get(metric) is not None], float)
-            row = dict(zip(sweep.group_by, key), metric=metric, n=int(values.size),
-                       diverged=sum(d["status"] == "diverged" for d in docs),
-                       failed=sum(d["status"] == "failed" for d in docs))
+            values = np.array(
+                [d["metrics"][metric] for d in ok if d["metrics"].get(metric) is not None], float
+            )
+            row = dict(
+                zip(sweep.group_by, key),
+                metric=metric,
+                n=int(values.size),
+                diverged=sum(d["status"] == "diverged" for d in docs),
+                failed=sum(d["status"] == "failed" for d in docs),
+            )
             row.update(_interval(values))
             rows.append(row)
     return rows
@@ -71,24 +76,44 @@ def write_summary(sweep: Sweep, results: list[dict], out: str | Path) -> list[Pa
         writer.writerows(rows)
     diverged = [d for d in results if d["status"] == "diverged"]
     failed = [d for d in results if d["status"] == "failed"]
-    lines = [f"# Sweep {sweep.name}", "",
-             f"{len(results)} points ({len(diverged)} diverged, {len(failed)} failed) from "
-             f"`{sweep.source}`; axes: "
-             + "; ".join(f"{a} ({len(v)})" for a, v in sweep.axes.items())
-             + ". Mean, standard deviation and 95 % interval of the mean over the points of "
-               "each group (Student's t).", ""]
+    lines = [
+        f"# Sweep {sweep.name}",
+        "",
+        f"{len(results)} points ({len(diverged)} diverged, {len(failed)} failed) from "
+        f"`{sweep.source}`; axes: "
+        + "; ".join(f"{a} ({len(v)})" for a, v in sweep.axes.items())
+        + ". Mean, standard deviation and 95 % interval of the mean over the points of "
+        "each group (Student's t).",
+        "",
+    ]
     for metric in sweep.metrics:
-        lines += [f"## {metric}", "",
-                  "| " + " | ".join((*sweep.group_by, "n", "diverged", "failed", "mean", "std",
-                                     "95 % interval"))
-                  + " |", "|" + "---|" * (len(sweep.group_by) + 6)]
+        lines += [
+            f"## {metric}",
+            "",
+            "| "
+            + " | ".join(
+                (*sweep.group_by, "n", "diverged", "failed", "mean", "std", "95 % interval")
+            )
+            + " |",
+            "|" + "---|" * (len(sweep.group_by) + 6),
+        ]
         for r in (r for r in rows if r["metric"] == metric):
-            ci = ("" if r["ci95_low"] is None
-                  else f"[{_fmt(r['ci95_low'])}, {_fmt(r['ci95_high'])}]")
-            lines.append("| " + " | ".join([*(_fmt(r[a]) for a in sweep.group_by), str(r["n"]),
-                                            str(r["diverged"]), str(r["failed"]),
-                                            _fmt(r["mean"]), _fmt(r["std"]),
-                                            ci]) + " |")
+            ci = "" if r["ci95_low"] is None else f"[{_fmt(r['ci95_low'])}, {_fmt(r['ci95_high'])}]"
+            lines.append(
+                "| "
+                + " | ".join(
+                    [
+                        *(_fmt(r[a]) for a in sweep.group_by),
+                        str(r["n"]),
+                        str(r["diverged"]),
+                        str(r["failed"]),
+                        _fmt(r["mean"]),
+                        _fmt(r["std"]),
+                        ci,
+                    ]
+                )
+                + " |"
+            )
         lines.append("")
     for title, docs in (("Diverged points", diverged), ("Failed points", failed)):
         if docs:
@@ -125,19 +150,37 @@ def figures(sweep: Sweep, rows: list[dict], out: Path) -> list[Path]:
         fig, grid = plt.subplots(1, len(panels), figsize=(4.5 * len(panels), 4), squeeze=False)
         for ax, pv in zip(grid[0], panels):
             for i, hv in enumerate(sweep.axes[hue] if hue else [None]):
-                def match(r):
-                    return (r["metric"] == metric and (hue is None or r[hue] == hv)
-                            and (panel is None or r[panel] == pv))
+
+                def match(r, hv=hv, pv=pv, metric=metric):
+                    return (
+                        r["metric"] == metric
+                        and (hue is None or r[hue] == hv)
+                        and (panel is None or r[panel] == pv)
+                    )
+
                 sel = {r[x_axis]: r for r in rows if match(r)}
-                mean = [sel[x]["mean"] if x in sel and sel[x]["mean"] is not None else np.nan
-                        for x in xs]
-                low = [sel[x]["ci95_low"] if x in sel and sel[x]["ci95_low"] is not None
-                       else m for x, m in zip(xs, mean)]
-                high = [sel[x]["ci95_high"] if x in sel and sel[x]["ci95_high"] is not None
-                        else m for x, m in zip(xs, mean)]
+                mean = [
+                    sel[x]["mean"] if x in sel and sel[x]["mean"] is not None else np.nan
+                    for x in xs
+                ]
+                low = [
+                    sel[x]["ci95_low"] if x in sel and sel[x]["ci95_low"] is not None else m
+                    for x, m in zip(xs, mean)
+                ]
+                high = [
+                    sel[x]["ci95_high"] if x in sel and sel[x]["ci95_high"] is not None else m
+                    for x, m in zip(xs, mean)
+                ]
                 err = np.array([np.subtract(mean, low), np.subtract(high, mean)])
-                ax.errorbar(np.arange(len(xs)) + 0.06 * i, mean, yerr=err, marker="o",
-                            capsize=3, label=str(hv) if hue else metric, color=f"C{i % 10}")
+                ax.errorbar(
+                    np.arange(len(xs)) + 0.06 * i,
+                    mean,
+                    yerr=err,
+                    marker="o",
+                    capsize=3,
+                    label=str(hv) if hue else metric,
+                    color=f"C{i % 10}",
+                )
             ax.set_xticks(range(len(xs)), [str(x) for x in xs])
             ax.set_xlabel(x_axis)
             ax.set_title(f"{panel} {pv}" if panel else sweep.name, fontsize=10)
