@@ -24,4 +24,4 @@ nav:
   - Teleoperation: teleop.md
   - Scenarios: scenario.md
   - Studies: studies.md
-  - Errors: errors.md
+  - Errors, tables, files: errors.md

@@ -63,8 +63,7 @@ def test_every_builtin_estimator_gives_the_same_run_in_both_drivers(source, pres
 
 def test_the_wall_branch_and_packet_channels_agree_across_drivers():
     """Contact within milliseconds (the wall through the slave's start) under harsh realism."""
-    sc = paper_scenario().with_realism("harsh", 2)
-    sc.values["wall"]["point"] = [0.0, 0.0, 0.0]
+    sc = paper_scenario().with_realism("harsh", 2).updated({"wall.point": [0.0, 0.0, 0.0]})
     setup = resolve(sc)
     for feedback in ("observer", "kinematic_kalman"):
         compiled = _run(setup, feedback, 0.5, "compiled")

@@ -208,9 +208,7 @@ def test_bandwidth_sets_kx():
 
 
 def _dob_runs(name: str, table: dict, duration: float = 4.0) -> dict:
-    sc = arm_scenario(name)
-    sc.realism_table = table
-    setup = resolve(sc.with_realism())
+    setup = resolve(arm_scenario(name).updated({"realism": table}))
     out = {}
     for dhz in (None, 10.0):
         ests = [

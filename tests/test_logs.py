@@ -12,7 +12,12 @@ import pytest
 import iiobs
 from iiobs.cli import main
 from iiobs.logs import load_log
-from iiobs.model.identify import from_log_cholesky, pseudo_inertia, to_log_cholesky
+from iiobs.model.identify import (
+    d_from_log_cholesky,
+    from_log_cholesky,
+    pseudo_inertia,
+    to_log_cholesky,
+)
 from iiobs.model.sources import BUNDLED_ROBOTS_DIR
 from iiobs.scenario import paper_scenario, resolve, simulate
 
@@ -76,8 +81,7 @@ def test_skip_bad_and_empty(tmp_path, capsys):
 
 
 def _simulated_log(tmp_path: Path, feedback: str, duration: float, knobs=None) -> tuple:
-    sc = paper_scenario()
-    sc.realism_table = {
+    table = {
         "sensor": {"torque_noise": NOISE, "torque_bias": 0.1},
         "plant": {"inertia_error": 0.2, "payload_fraction": 0.05},
         "friction": {
@@ -87,8 +91,7 @@ def _simulated_log(tmp_path: Path, feedback: str, duration: float, knobs=None) -
             "smoothing_velocity": 0.02,
         },
     }
-    sc = sc.with_realism()
-    sc.knobs = knobs or {}
+    sc = paper_scenario().updated({"realism": table, "knobs": knobs or {}})
     res = simulate(resolve(sc), feedback, duration=duration)
     npz, _ = res.save(tmp_path, feedback)
     return res, npz
@@ -144,6 +147,15 @@ def test_log_cholesky_round_trip_and_consistency():
         inertia = pin.Inertia.FromDynamicParameters(pi)
         d = np.linalg.eigvalsh(inertia.inertia)
         assert d.min() > 0 and d[0] + d[1] >= d[2] - 1e-12
+        # the inverse map lands on Pinocchio's own parameters, and its Jacobian is the map's
+        np.testing.assert_allclose(to_log_cholesky(pi), theta, atol=1e-6)
+        numeric = np.column_stack(
+            [
+                (from_log_cholesky(theta + e) - from_log_cholesky(theta - e)) / 2e-6
+                for e in 1e-6 * np.eye(10)
+            ]
+        )
+        np.testing.assert_allclose(d_from_log_cholesky(theta), numeric, rtol=1e-5, atol=1e-6)
 
 
 def test_identify_recovers_a_simulated_arm_to_the_noise_floor(tmp_path, capsys):

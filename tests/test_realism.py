@@ -283,12 +283,12 @@ def test_typical_realism_keeps_both_feedbacks_stable(name, duration):
 
 def test_exact_friction_knowledge_helps_the_observer():
     def run(model_friction):
-        sc = paper_scenario()
-        sc.realism_table = {
+        table = {
             "friction": {"viscous": 2.0, "coulomb": [3.0, 1.0]},
             "model_friction": model_friction,
         }
-        res = simulate(resolve(sc.with_realism()), "observer", duration=3.0)
+        sc = paper_scenario().updated({"realism": table})
+        res = simulate(resolve(sc), "observer", duration=3.0)
         err = (res["xh_master"] - res["qd_master"])[res.t > 0.5]
         return float(np.sqrt(np.mean(err**2)))
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from iiobs.cli import main
-from iiobs.outputs.replay import _frame_indices, screenshot
+from iiobs.outputs.replay import frame_indices, screenshot
 
 CORPUS = Path(__file__).parent / "urdf"
 needs_chromium = pytest.mark.skipif(
@@ -58,7 +58,7 @@ def test_the_replay_shows_master_and_slave(paper_run, tmp_path):
 
 def test_frames_subsample_but_keep_the_end():
     t = np.arange(0, 40.0 + 1e-9, 1e-3)
-    rows = _frame_indices(t, 7.0)
+    rows = frame_indices(t, 7.0)
     assert rows[0] == 0 and rows[-1] == t.size - 1
     assert abs(len(rows) - 40 * 7) <= 2 and np.all(np.diff(rows) > 0)
 

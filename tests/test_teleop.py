@@ -125,8 +125,7 @@ def test_violating_eq14_warns_records_and_divergence_keeps_the_run():
     res = tele.simulate(20.0, q0_master=np.zeros(2), q0_slave=np.zeros(2), log_every=10)
     assert res.diverged is not None and "blow-up" in res.diverged and "t = " in res.diverged
     assert 0 < res.t[-1] < 20.0 and res.info["gain_condition"]["satisfied"] is False
-    scenario = paper_scenario()
-    scenario.values["control"]["k_master"] = 10.0
+    scenario = paper_scenario().updated({"control.k_master": 10.0})
     with pytest.warns(UserWarning, match="violate Eq. 14"):
         out = simulate(resolve(scenario), "state", duration=0.2)
     assert out.metrics["gain_condition_satisfied"] is False

@@ -5,8 +5,9 @@ Implements Yang, Constantinescu and Shi, "Globally Stable Output Feedback Synchr
 Teleoperation with Time-Varying Delays" (equation numbers in docstrings refer to it).
 """
 
-import importlib
 from typing import TYPE_CHECKING
+
+from .lazy import lazy_exports
 
 #: Where each public name lives; imported on first use, so that ``import iiobs`` (and the
 #: command line) stays light.
@@ -37,6 +38,7 @@ _EXPORTS = {
     "PacketChannel": ".teleop",
     "Realism": ".realism",
     "Robot": ".model.robot",
+    "Scenario": ".scenario",
     "SinusoidalDelay": ".teleop",
     "TeleopResult": ".teleop",
     "Teleoperator": ".teleop",
@@ -51,22 +53,16 @@ _EXPORTS = {
     "driver_for": ".teleop",
     "estimate_bounds": ".model.bounds",
     "load_robot": ".model.robot",
+    "arm_scenario": ".scenario",
+    "load_scenario": ".scenario",
+    "paper_scenario": ".scenario",
     "realism_from_table": ".realism",
+    "run_scenario": ".scenario",
     "simulate_batch": ".teleop",
 }
 
 
-def __getattr__(name: str):
-    if name in _EXPORTS:
-        module = importlib.import_module(_EXPORTS[name], __name__)
-        value = getattr(module, name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'iiobs' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_EXPORTS))
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals())
 
 
 if TYPE_CHECKING:
@@ -95,6 +91,7 @@ if TYPE_CHECKING:
     from .model.robot import Robot, load_robot
     from .model.sources import bundled_robot_names
     from .realism import Realism, realism_from_table
+    from .scenario import Scenario, arm_scenario, load_scenario, paper_scenario, run_scenario
     from .teleop import (
         ConstantDelay,
         DelayChannel,
@@ -142,6 +139,7 @@ __all__ = [
     "PacketChannel",
     "Realism",
     "Robot",
+    "Scenario",
     "SinusoidalDelay",
     "TeleopResult",
     "Teleoperator",
@@ -156,7 +154,11 @@ __all__ = [
     "driver_for",
     "estimate_bounds",
     "load_robot",
+    "arm_scenario",
+    "load_scenario",
+    "paper_scenario",
     "realism_from_table",
+    "run_scenario",
     "simulate_batch",
 ]
 

@@ -251,16 +251,14 @@ def plant_costs(seconds: float) -> list[dict]:
     rows: list[dict] = []
     for label, make in PAIRS:
         for plant, plant_dt, integrator in PLANTS:
-            sc = make()
-            sc.values["control"]["plant_dt"] = plant_dt
-            sc.values["control"]["integrator"] = integrator
+            sc = make().updated({"control.plant_dt": plant_dt, "control.integrator": integrator})
             step, run = _best_step_us(resolve(sc), "observer", seconds)
             floor = floor_us(run.tele, run.plan)
             rows.append(
                 {
                     "pair": label,
                     "plant": plant,
-                    "log_every": sc["control"]["log_every"],
+                    "log_every": sc.control.log_every,
                     "step_us": step,
                     "floor_us": floor,
                     "ratio": step / floor,
@@ -277,8 +275,7 @@ def batched_costs(ks=(1, 16, 64, 256), seconds: float = 0.5) -> list[dict]:
 
     def setup_of(seed: int):
         sc = arm_scenario("panda").with_realism("typical", seed)
-        sc.values["control"]["log_every"] = 10
-        return resolve(sc)
+        return resolve(sc.updated({"control.log_every": 10}))
 
     setups = [setup_of(seed) for seed in range(max(ks))]
     rows: list[dict] = []

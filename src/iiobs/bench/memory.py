@@ -20,9 +20,7 @@ def measure(seconds: float, log_every: int) -> dict:
     """Peak RSS growth of a ``seconds`` observer run of the paper's scenario, in this process."""
     from ..scenario import paper_scenario, resolve, simulate
 
-    sc = paper_scenario()
-    sc.values["control"]["plant_dt"] = 1e-3
-    sc.values["control"]["log_every"] = log_every
+    sc = paper_scenario().updated({"control.plant_dt": 1e-3, "control.log_every": log_every})
     setup = resolve(sc)
     simulate(setup, "observer", duration=0.01)  # imports and the engine loaded
     before = peak_mb()

@@ -9,9 +9,10 @@ import json
 import sys
 import warnings
 from pathlib import Path
+from typing import Any
 
 from ..errors import ConfigError
-from ..schema import json_default
+from ..files import json_default
 
 
 def load_robot_of(args: argparse.Namespace, source: str):
@@ -176,18 +177,18 @@ def scenario_of(args: argparse.Namespace):
         scenario = paper_scenario()
     if args.realism is not None or args.seed is not None:
         scenario = scenario.with_realism(args.realism, args.seed)
-    robots = scenario.values["robots"]
+    changes: dict[str, Any] = {}
     if args.slave:
-        robots["slave"] = args.slave
+        changes["robots.slave"] = args.slave
     if args.lock:
-        robots["locked_joints"] = list(args.lock)
+        changes["robots.locked_joints"] = list(args.lock)
     for key in ("chain", "armature", "frame"):
         if getattr(args, key) is not None:
-            robots[key] = getattr(args, key)
+            changes[f"robots.{key}"] = getattr(args, key)
     if args.budget is not None:
         require_positive("--budget", args.budget, "seconds")
-        scenario.values["observer"]["budget"] = args.budget
-    return scenario
+        changes["observer.budget"] = args.budget
+    return scenario.updated(changes) if changes else scenario
 
 
 def rounded(x: float | None) -> float | None:

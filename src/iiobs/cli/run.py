@@ -10,8 +10,8 @@ import warnings
 
 from ..errors import IiobsError
 from ..estimators.kinds import KINDS
+from ..files import json_default
 from ..paths import output_folder
-from ..schema import json_default
 from .common import (
     budget_option,
     realism_line,
@@ -59,7 +59,8 @@ def run(args: argparse.Namespace) -> int:
     if args.tuned:
         from ..scenario import load_tuned, tuned_knobs
 
-        scenario.knobs = tuned_knobs(load_tuned(args.tuned), args.tuned, scenario)
+        knobs = tuned_knobs(load_tuned(args.tuned), args.tuned, scenario)
+        scenario = scenario.updated({"knobs": knobs})
     setup = resolve(scenario, progress=True)
     from ..outputs.plots import run_figures
     from ..teleop.metrics import compare_q1

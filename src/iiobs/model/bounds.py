@@ -214,8 +214,7 @@ def default_coriolis_samples(dim: int, n: int) -> int:
     return int(min(default_samples(dim), max(256, 2 ** round(math.log2(8192 * 64 / n**2)))))
 
 
-# On matrices of n <= 50, BLAS threads cost more than they give: 30 joints take 7.8 s with two
-# threads and 4.1 s with one on this project's 2-core machines.
+# On matrices of n <= 50, BLAS threads cost more than they give (docs/performance.md).
 @threadpool_limits.wrap(limits=1, user_api="blas")
 def estimate_bounds(
     robot: Robot,

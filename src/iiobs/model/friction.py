@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ConfigError
-from ..schema import read_json_object
+from ..files import read_json_object
 
 
 def _per_joint(name: str, value, nv: int, who: str) -> np.ndarray:

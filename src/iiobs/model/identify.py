@@ -5,12 +5,12 @@ The model: tau = Y(q, qdot, qddot) pi + b qdot + Fc tanh(qdot / ve) + o, with Y 
 joint torque regressor and pi the 10 dynamic parameters of every moving body (mass, first
 moment, rotational inertia about the joint frame). qdot and qddot come from a non-causal local
 polynomial of the positions. Each body's pi is parametrised by the log-Cholesky factor of its
-4 x 4 pseudo-inertia J = [[Sigma, h], [h^T, m]] (Rucker and Wensing, "Smooth parameterization of
-rigid-body inertia", IEEE RA-L 2022): J = L L^T with L lower-triangular and its diagonal the
-exponential of four parameters, so every solution has m > 0 and an inertia satisfying the
-triangle inequality. b, Fc >= 0 are bounds. Solved with ``scipy.optimize.least_squares``,
-regularised toward the URDF's pi with a weight the user sets, fitted on the first part of the
-log and judged on the held-back rest.
+4 x 4 pseudo-inertia J = [[Sigma, h], [h^T, m]] (Rucker and Wensing, "Smooth parameterization
+of rigid-body inertia", IEEE RA-L 2022), as Pinocchio implements it (``LogCholeskyParameters``,
+with its analytic Jacobian): J = U U^T with U upper-triangular and its diagonal exponentials,
+so every solution has m > 0 and an inertia satisfying the triangle inequality. b, Fc >= 0 are
+bounds. Solved with ``scipy.optimize.least_squares``, regularised toward the URDF's pi with a
+weight the user sets, fitted on the first part of the log and judged on the held-back rest.
 """
 
 from __future__ import annotations
@@ -31,9 +31,8 @@ from ..logs.trajectory import Trajectory, local_polynomial_derivative
 from .friction import FrictionModel
 from .robot import Robot
 
-#: Local polynomial for qdot and qddot: degree 2 over +-40 ms. On the real Panda log +-10 ms
-#: leaves the held-back torque RMS at 2.5 to 7.7 N m (timestamp noise, twice differentiated),
-#: +-30 ms at 0.44 to 0.88, +-40 ms at 0.39 to 0.70, +-50 ms at 0.38 to 0.66.
+#: Local polynomial for qdot and qddot: degree 2 over +-40 ms (shorter windows differentiate
+#: the time stamps' noise twice: docs/logs.md).
 HALF_WINDOW_S, DEGREE = 0.04, 2
 #: Smoothing velocity (rad/s) of the identified Coulomb term.
 SMOOTHING_VELOCITY = 0.02
@@ -46,72 +45,42 @@ LENGTH_SCALE = 0.1
 def pseudo_inertia(pi: np.ndarray) -> np.ndarray:
     """The 4 x 4 pseudo-inertia of Pinocchio's dynamic parameters
     (m, mc_x, mc_y, mc_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz), I about the body origin."""
-    m, h = pi[0], pi[1:4]
-    ixx, ixy, iyy, ixz, iyz, izz = pi[4:10]
-    inertia = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
-    J = np.zeros((4, 4))
-    J[:3, :3] = 0.5 * np.trace(inertia) * np.eye(3) - inertia
-    J[:3, 3] = J[3, :3] = h
-    J[3, 3] = m
-    return J
+    return pin.PseudoInertia.FromDynamicParameters(np.asarray(pi, float)).toMatrix()
 
 
-def dynamic_parameters(J: np.ndarray) -> np.ndarray:
-    """Inverse of :func:`pseudo_inertia`."""
-    sigma = J[:3, :3]
-    inertia = np.trace(sigma) * np.eye(3) - sigma
-    return np.array(
-        [
-            J[3, 3],
-            *J[:3, 3],
-            inertia[0, 0],
-            inertia[0, 1],
-            inertia[1, 1],
-            inertia[0, 2],
-            inertia[1, 2],
-            inertia[2, 2],
-        ]
-    )
-
-
-_TRIL = np.tril_indices(4)
-_DIAG = np.flatnonzero(_TRIL[0] == _TRIL[1])
+#: Where Pinocchio's log-Cholesky parameters (alpha, d1, d2, d3, s12, s23, s13, t1, t2, t3) sit
+#: in U / exp(alpha), J = U U^T with U upper triangular: (row, column), diagonal ones as logs.
+_ENTRIES = ((0, 0), (1, 1), (2, 2), (0, 1), (1, 2), (0, 2), (0, 3), (1, 3), (2, 3))
 
 
 def to_log_cholesky(pi: np.ndarray) -> np.ndarray:
-    """10 log-Cholesky parameters of a physically consistent body (a degenerate one, e.g. a
-    point mass, is nudged inside by 1e-9 of its mass)."""
-    J = pseudo_inertia(pi)
-    J += 1e-9 * max(pi[0], 1e-9) * np.eye(4)
+    """Pinocchio's 10 log-Cholesky parameters of a physically consistent body (a degenerate
+    one, e.g. a point mass, is nudged inside by 1e-9 of its mass). Pinocchio maps them back
+    (:func:`from_log_cholesky`) but not forth: U comes from the Cholesky factor of J with rows
+    and columns reversed."""
+    J = pseudo_inertia(pi) + 1e-9 * max(pi[0], 1e-9) * np.eye(4)
     try:
-        L = np.linalg.cholesky(J)
+        U = np.linalg.cholesky(J[::-1, ::-1])[::-1, ::-1]
     except np.linalg.LinAlgError:
         raise ModelError(
             "a body of the URDF is not physically consistent (its pseudo-inertia "
             "is not positive definite)"
         ) from None
-    theta = L[_TRIL].copy()
-    theta[_DIAG] = np.log(theta[_DIAG])
-    return theta
+    scale = U[3, 3]
+    theta = [math.log(scale)]
+    for k, (i, j) in enumerate(_ENTRIES):
+        theta.append(math.log(U[i, j] / scale) if k < 3 else U[i, j] / scale)
+    return np.array(theta)
 
 
 def from_log_cholesky(theta: np.ndarray) -> np.ndarray:
-    values = np.array(theta, float)
-    values[_DIAG] = np.exp(values[_DIAG])
-    L = np.zeros((4, 4))
-    L[_TRIL] = values
-    return dynamic_parameters(L @ L.T)
+    """The dynamic parameters of Pinocchio's log-Cholesky parameters (always consistent)."""
+    return pin.LogCholeskyParameters(np.asarray(theta, float)).toDynamicParameters()
 
 
-def _d_from_log_cholesky(theta: np.ndarray) -> np.ndarray:
-    """10 x 10 Jacobian of :func:`from_log_cholesky` (central differences: the map is smooth
-    and cheap)."""
-    out = np.empty((10, 10))
-    for i in range(10):
-        e = np.zeros(10)
-        e[i] = 1e-6
-        out[:, i] = (from_log_cholesky(theta + e) - from_log_cholesky(theta - e)) / 2e-6
-    return out
+def d_from_log_cholesky(theta: np.ndarray) -> np.ndarray:
+    """10 x 10 Jacobian of :func:`from_log_cholesky` (Pinocchio's, analytic)."""
+    return pin.LogCholeskyParameters(np.asarray(theta, float)).calculateJacobian()
 
 
 @dataclass
@@ -211,7 +180,7 @@ def identify(
     def jacobian(x):
         dpi = np.zeros((10 * nb, 10 * nb))
         for i in range(nb):
-            dpi[10 * i : 10 * i + 10, 10 * i : 10 * i + 10] = _d_from_log_cholesky(
+            dpi[10 * i : 10 * i + 10, 10 * i : 10 * i + 10] = d_from_log_cholesky(
                 x[10 * i : 10 * i + 10]
             )
         top = np.hstack([Yf @ dpi, Ff])

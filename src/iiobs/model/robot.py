@@ -157,11 +157,6 @@ class Robot:
         cfg = self.configuration(self._vec("q", q))
         return pin.rnea(self.model, self.data, cfg, self._vec("v", v), self._vec("a", a))
 
-    def kinetic_energy(self, q, v) -> float:
-        """1/2 v^T M(q) v (J)."""
-        v = self._vec("v", v)
-        return 0.5 * float(v @ self.mass_matrix(q) @ v)
-
     # ---- checks ------------------------------------------------------------------------
     def subtree_masses(self) -> np.ndarray:
         """Mass (kg) moved by each joint: its body and every body below it."""

@@ -251,7 +251,7 @@ def write_replay(
     return ReplayInfo(
         out,
         time.perf_counter() - began,
-        len(_frame_indices(t, rate)),
+        len(frame_indices(t, rate)),
         rate,
         size,
         geoms["master"][1],
@@ -259,7 +259,7 @@ def write_replay(
     )
 
 
-def _frame_indices(t: np.ndarray, rate: float) -> np.ndarray:
+def frame_indices(t: np.ndarray, rate: float) -> np.ndarray:
     """Log rows for frames at ``rate``, the last row always included."""
     times = np.arange(t[0], t[-1], 1.0 / rate)
     idx = np.searchsorted(t, times)
@@ -305,7 +305,7 @@ def _meshcat_page(setup, log, t, rate, geoms, feedback) -> str:
             viewers[role] = viz
         _static_scene(vis, g, setup, log, offsets, radius)
         anim = Animation(default_framerate=rate)
-        rows = _frame_indices(t, rate)
+        rows = frame_indices(t, rate)
         axis = None if setup.human is None else np.asarray(setup.human.axis, float)
         for i, row in enumerate(rows):
             with anim.at_frame(vis, i) as frame:

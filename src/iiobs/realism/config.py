@@ -7,15 +7,13 @@ Every number of the presets and where it comes from is in ``docs/realism.md``.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, fields
-from typing import Any
+from typing import Annotated, Any, Literal
 
 import numpy as np
+from pydantic import Field, Strict, model_validator
 
-from ..errors import ConfigError, IiobsError
-from ..schema import is_num
-
-PRESET_NAMES = ("ideal", "typical", "harsh")
+from ..schema import NonNeg, NonNegs, Pos, Probability, Str, Table, Vec3, setting
+from .presets import PRESET_NAMES, PRESETS
 
 #: Control ticks per block of random numbers: sensors and channels draw a block at a time, the
 #: engine one per chunk of this many control steps, so that a run's draws do not depend on
@@ -39,27 +37,11 @@ def stream(seed: int, name: str) -> np.random.Generator:
     return np.random.default_rng([seed, _STREAMS[name]])
 
 
-def _rules_check(obj, rules: dict[str, tuple]) -> None:
-    for name, (ok, what) in rules.items():
-        value = getattr(obj, name)
-        if not ok(value):
-            raise ConfigError(f"{obj.LABEL} {name} = {value!r} must be {what}")
+Coefficient = NonNeg | NonNegs
+_COEFF = "a number >= 0 or a list of them (one per joint)"
 
 
-_NONNEG = (lambda v: is_num(v) and v >= 0, "a number >= 0")
-_PROB = (lambda v: is_num(v) and 0 <= v < 1, "a probability in [0, 1)")
-_FRACTION = (lambda v: is_num(v) and 0 <= v < 1, "a fraction in [0, 1)")
-_COEFF = (
-    lambda v: (
-        (is_num(v) and v >= 0)
-        or (isinstance(v, (list, tuple)) and len(v) > 0 and all(is_num(x) and x >= 0 for x in v))
-    ),
-    "a number >= 0 or a list of them (one per joint)",
-)
-
-
-@dataclass(frozen=True)
-class SensorSpec:
+class SensorSpec(Table):
     """What an estimator and a controller receive of one arm, against the truth.
 
     Positions: ``y = Q(q(t + delta) + n)``, n white (``position_noise`` std, rad), Q rounding to
@@ -72,38 +54,29 @@ class SensorSpec:
     (``torque_noise`` std, N m).
     """
 
-    LABEL = "[realism.sensor]"
-    position_step: float = 0.0
-    counts_per_rev: float = 0.0
-    position_noise: float = 0.0
-    torque_scale_error: float = 0.0
-    torque_bias: float = 0.0
-    torque_noise: float = 0.0
-    timing_jitter: float = 0.0
-    timestamps: str = "nominal"
-    stale_probability: float = 0.0
-    drop_probability: float = 0.0
+    TABLE = "realism.sensor"
+    position_step: NonNeg = setting(0.0, "a number >= 0", "encoder step (rad)")
+    counts_per_rev: NonNeg = setting(0.0, "a number >= 0", "encoder counts per revolution")
+    position_noise: NonNeg = setting(0.0, "a number >= 0", "position noise std (rad)")
+    torque_scale_error: Probability = setting(
+        0.0, "a fraction in [0, 1)", "torque gain error bound"
+    )
+    torque_bias: NonNeg = setting(0.0, "a number >= 0", "torque bias bound (N m)")
+    torque_noise: NonNeg = setting(0.0, "a number >= 0", "torque noise std (N m)")
+    timing_jitter: NonNeg = setting(0.0, "a number >= 0", "sample instant jitter std (s)")
+    timestamps: Literal["nominal", "measured"] = setting(
+        "nominal", "'nominal' or 'measured'", "the period the estimator is told"
+    )
+    stale_probability: Probability = setting(0.0, "a probability in [0, 1)")
+    drop_probability: Probability = setting(0.0, "a probability in [0, 1)")
 
-    def __post_init__(self) -> None:
-        _rules_check(
-            self,
-            {
-                "position_step": _NONNEG,
-                "counts_per_rev": _NONNEG,
-                "position_noise": _NONNEG,
-                "torque_scale_error": _FRACTION,
-                "torque_bias": _NONNEG,
-                "torque_noise": _NONNEG,
-                "timing_jitter": _NONNEG,
-                "timestamps": (lambda v: v in ("nominal", "measured"), "'nominal' or 'measured'"),
-                "stale_probability": _PROB,
-                "drop_probability": _PROB,
-            },
-        )
+    @model_validator(mode="after")
+    def _together(self) -> SensorSpec:
         if self.position_step > 0 and self.counts_per_rev > 0:
-            raise ConfigError(f"{self.LABEL} give position_step or counts_per_rev, not both")
+            raise ValueError("give position_step or counts_per_rev, not both")
         if self.stale_probability + self.drop_probability >= 1:
-            raise ConfigError(f"{self.LABEL} stale_probability + drop_probability must be < 1")
+            raise ValueError("stale_probability + drop_probability must be < 1")
+        return self
 
     @property
     def step(self) -> float:
@@ -115,140 +88,120 @@ class SensorSpec:
         return self == SensorSpec()
 
 
-@dataclass(frozen=True)
-class FrictionSpec:
-    """Joint friction as parameters (see :mod:`iiobs.friction`). ``scale = "absolute"``: viscous
-    in N m s/rad, coulomb and stiction in N m; ``scale = "inertia"``: the same numbers times each
-    joint's M_jj at the reference configuration (so viscous in 1/s and coulomb in rad/s^2), which
-    sizes one preset for any arm."""
+class FrictionSpec(Table):
+    """Joint friction as parameters (see :mod:`iiobs.model.friction`). ``scale = "absolute"``:
+    viscous in N m s/rad, coulomb and stiction in N m; ``scale = "inertia"``: the same numbers
+    times each joint's M_jj at the reference configuration (so viscous in 1/s and coulomb in
+    rad/s^2), which sizes one preset for any arm."""
 
-    LABEL = "[realism.friction]"
-    scale: str = "absolute"
-    viscous: Any = 0.0
-    coulomb: Any = 0.0
-    stiction: Any = 0.0
-    stribeck_velocity: float = 0.1
-    smoothing_velocity: float = 0.05
-
-    def __post_init__(self) -> None:
-        _rules_check(
-            self,
-            {
-                "scale": (lambda v: v in ("absolute", "inertia"), "'absolute' or 'inertia'"),
-                "viscous": _COEFF,
-                "coulomb": _COEFF,
-                "stiction": _COEFF,
-                "stribeck_velocity": (lambda v: is_num(v) and v > 0, "a number > 0 (rad/s)"),
-                "smoothing_velocity": (lambda v: is_num(v) and v > 0, "a number > 0 (rad/s)"),
-            },
-        )
+    TABLE = "realism.friction"
+    scale: Literal["absolute", "inertia"] = setting("absolute", "'absolute' or 'inertia'")
+    viscous: Coefficient = setting(0.0, _COEFF)
+    coulomb: Coefficient = setting(0.0, _COEFF)
+    stiction: Coefficient = setting(0.0, _COEFF)
+    stribeck_velocity: Pos = setting(0.1, "a number > 0 (rad/s)")
+    smoothing_velocity: Pos = setting(0.05, "a number > 0 (rad/s)")
 
     @property
     def is_zero(self) -> bool:
         return all(
-            not any(c) if isinstance(c, (list, tuple)) else c == 0
+            not any(c) if isinstance(c, list) else c == 0
             for c in (self.viscous, self.coulomb, self.stiction)
         )
 
 
-@dataclass(frozen=True)
-class PlantSpec:
+class PlantSpec(Table):
     """The simulated plant against the model the estimators and controllers use: each moving
     link's mass and rotational inertia (about its centre of mass) scaled by factors drawn in
     [1 - inertia_error, 1 + inertia_error]; a payload (``payload_mass`` kg, or
     ``payload_fraction`` of the arm's mass) with its centre of mass at ``payload_com`` (m) in
     ``payload_frame`` (default: the interaction frame)."""
 
-    LABEL = "[realism.plant]"
-    inertia_error: float = 0.0
-    payload_mass: float = 0.0
-    payload_fraction: float = 0.0
-    payload_com: tuple = (0.0, 0.0, 0.0)
-    payload_frame: str | None = None
+    TABLE = "realism.plant"
+    inertia_error: Probability = setting(0.0, "a fraction in [0, 1)")
+    payload_mass: NonNeg = setting(0.0, "a number >= 0", "(kg)")
+    payload_fraction: NonNeg = setting(0.0, "a number >= 0", "of the arm's mass")
+    payload_com: Vec3 = setting((0.0, 0.0, 0.0), "a 3-vector (m)")
+    payload_frame: Str | None = setting(None, "a frame name")
 
-    def __post_init__(self) -> None:
-        _rules_check(
-            self,
-            {
-                "inertia_error": _FRACTION,
-                "payload_mass": _NONNEG,
-                "payload_fraction": _NONNEG,
-                "payload_com": (
-                    lambda v: (
-                        isinstance(v, (list, tuple)) and len(v) == 3 and all(is_num(x) for x in v)
-                    ),
-                    "a 3-vector (m)",
-                ),
-                "payload_frame": (lambda v: v is None or isinstance(v, str), "a frame name"),
-            },
-        )
-        object.__setattr__(self, "payload_com", tuple(float(x) for x in self.payload_com))
+    @model_validator(mode="after")
+    def _one_payload(self) -> PlantSpec:
         if self.payload_mass > 0 and self.payload_fraction > 0:
-            raise ConfigError(f"{self.LABEL} give payload_mass or payload_fraction, not both")
+            raise ValueError("give payload_mass or payload_fraction, not both")
+        return self
 
     @property
     def is_ideal(self) -> bool:
         return self.inertia_error == 0 and self.payload_mass == 0 and self.payload_fraction == 0
 
 
-@dataclass(frozen=True)
-class ChannelSpec:
+class ChannelSpec(Table):
     """Packet loss on each delay channel (a ``loss`` fraction of the packets, in bursts of
     ``burst`` packets on average: Gilbert-Elliott; ``burst = 1``: independent losses) and a
     per-packet extra delay uniform in [0, ``jitter``] s, which reorders packets. The receiver
     holds the newest packet it has."""
 
-    LABEL = "[realism.channel]"
-    loss: float = 0.0
-    burst: float = 1.0
-    jitter: float = 0.0
+    TABLE = "realism.channel"
+    loss: Probability = setting(0.0, "a probability in [0, 1)")
+    burst: Annotated[float, Strict(), Field(ge=1, allow_inf_nan=False)] = setting(
+        1.0, "a number >= 1 (packets)"
+    )
+    jitter: NonNeg = setting(0.0, "a number >= 0", "(s)")
 
-    def __post_init__(self) -> None:
-        _rules_check(
-            self,
-            {
-                "loss": _PROB,
-                "jitter": _NONNEG,
-                "burst": (lambda v: is_num(v) and v >= 1, "a number >= 1 (packets)"),
-            },
-        )
+    @model_validator(mode="after")
+    def _bursts(self) -> ChannelSpec:
         if self.burst > 1 and self.loss / (1 - self.loss) > self.burst:
-            raise ConfigError(
-                f"{self.LABEL} loss {self.loss} needs bursts of at least "
+            raise ValueError(
+                f"loss {self.loss} needs bursts of at least "
                 f"{self.loss / (1 - self.loss):.3g} packets, got {self.burst}"
             )
+        return self
 
     @property
     def is_ideal(self) -> bool:
         return self.loss == 0 and self.jitter == 0
 
 
-@dataclass(frozen=True)
-class Realism:
+_SECTIONS = ("sensor", "plant", "friction", "channel")
+
+
+class Realism(Table):
     """All of it, for both arms (each arm gets its own random draws from ``seed``).
-    ``model_friction``: the friction the estimators are told of: None, ``"plant"`` (the plant's
+    ``preset`` gives every value not given (in a table, key by key). ``model_friction``: the
+    friction the estimators are told of: None (``"none"`` in a file), ``"plant"`` (the plant's
     own, exactly) or a :class:`FrictionSpec`."""
 
-    preset: str = "ideal"
-    seed: int = 0
-    sensor: SensorSpec = field(default_factory=SensorSpec)
-    plant: PlantSpec = field(default_factory=PlantSpec)
-    friction: FrictionSpec = field(default_factory=FrictionSpec)
-    model_friction: FrictionSpec | str | None = None
-    channel: ChannelSpec = field(default_factory=ChannelSpec)
+    TABLE = "realism"
+    preset: Literal["ideal", "typical", "harsh"] = setting(
+        "ideal", "'ideal', 'typical' or 'harsh'", "the values of what is not given"
+    )
+    seed: Annotated[int, Strict(), Field(ge=0)] = setting(0, "an integer >= 0", "of every draw")
+    sensor: SensorSpec = setting(SensorSpec(), "a table")
+    plant: PlantSpec = setting(PlantSpec(), "a table")
+    friction: FrictionSpec = setting(FrictionSpec(), "a table")
+    model_friction: FrictionSpec | Literal["plant"] | None = setting(
+        None, "'none', 'plant' or a friction table", "the friction the estimators are told of"
+    )
+    channel: ChannelSpec = setting(ChannelSpec(), "a table")
 
-    def __post_init__(self) -> None:
-        if not (isinstance(self.seed, int) and not isinstance(self.seed, bool) and self.seed >= 0):
-            raise ConfigError(f"[realism] seed must be an integer >= 0, got {self.seed!r}")
-        if not (
-            self.model_friction is None
-            or self.model_friction == "plant"
-            or isinstance(self.model_friction, FrictionSpec)
-        ):
-            raise ConfigError(
-                "[realism] model_friction must be 'none', 'plant' or a friction "
-                f"table, got {self.model_friction!r}"
+    @model_validator(mode="before")
+    @classmethod
+    def _preset(cls, data: Any) -> Any:
+        if not isinstance(data, dict):
+            return data
+        preset = data.get("preset", "ideal")
+        if preset not in PRESETS:
+            raise ValueError(
+                f"unknown realism preset {preset!r} (choose from {', '.join(PRESET_NAMES)})"
             )
+        out = dict(data)
+        for name in _SECTIONS:
+            given = out.get(name, {})
+            if isinstance(given, dict):
+                out[name] = {**PRESETS[preset].get(name, {}), **given}
+        if out.get("model_friction") == "none":
+            out["model_friction"] = None
+        return out
 
     @property
     def is_ideal(self) -> bool:
@@ -261,111 +214,10 @@ class Realism:
         )
 
     def as_dict(self) -> dict:
-        out = asdict(self)
-        if isinstance(self.model_friction, str):
-            out["model_friction"] = self.model_friction
-        return out
-
-
-#: The presets as TOML-like tables (section -> key -> value); sources in docs/realism.md.
-PRESETS: dict[str, dict[str, dict]] = {
-    "ideal": {},
-    "typical": {
-        "sensor": {
-            "counts_per_rev": 2.0**18,
-            "torque_scale_error": 0.02,
-            "torque_noise": 0.05,
-            "timing_jitter": 2e-5,
-        },
-        "plant": {"inertia_error": 0.10, "payload_fraction": 0.05, "payload_com": [0.0, 0.0, 0.05]},
-        "friction": {
-            "scale": "inertia",
-            "viscous": 0.2,
-            "coulomb": 0.2,
-            "smoothing_velocity": 0.05,
-        },
-        "channel": {"loss": 0.01, "burst": 3.0, "jitter": 5e-4},
-    },
-    "harsh": {
-        "sensor": {
-            "position_noise": 1e-4,
-            "torque_scale_error": 0.05,
-            "torque_bias": 0.2,
-            "torque_noise": 0.1,
-            "timing_jitter": 1.3e-4,
-            "timestamps": "measured",
-            "stale_probability": 0.06,
-            "drop_probability": 0.001,
-        },
-        "plant": {"inertia_error": 0.30, "payload_fraction": 0.05, "payload_com": [0.0, 0.0, 0.05]},
-        "friction": {
-            "scale": "inertia",
-            "viscous": 0.5,
-            "coulomb": 0.5,
-            "stiction": 0.3,
-            "stribeck_velocity": 0.1,
-            "smoothing_velocity": 0.05,
-        },
-        "channel": {"loss": 0.05, "burst": 5.0, "jitter": 2e-3},
-    },
-}
-
-_SECTIONS = {
-    "sensor": SensorSpec,
-    "plant": PlantSpec,
-    "friction": FrictionSpec,
-    "channel": ChannelSpec,
-}
-
-
-def _build(cls, table: dict, where: str, source: str):
-    names = [f.name for f in fields(cls)]
-    unknown = sorted(set(table) - set(names))
-    if unknown:
-        raise ConfigError(
-            f"{source}: unknown key '{unknown[0]}' in [{where}] (allowed: {', '.join(names)})"
-        )
-    try:
-        return cls(**table)
-    except IiobsError as exc:
-        raise ConfigError(f"{source}: {exc}") from None
+        return self.model_dump(mode="json")
 
 
 def realism_from_table(table: dict | None, source: str = "realism") -> Realism:
     """A [realism] table (as read from TOML): its ``preset`` (default ideal) gives the starting
     values, and each section's keys override them."""
-    table = dict(table or {})
-    preset = table.pop("preset", "ideal")
-    if preset not in PRESETS:
-        raise ConfigError(
-            f"{source}: unknown realism preset '{preset}' (choose from {', '.join(PRESET_NAMES)})"
-        )
-    base = PRESETS[preset]
-    allowed = {"seed", "model_friction", *_SECTIONS}
-    unknown = sorted(set(table) - allowed)
-    if unknown:
-        raise ConfigError(
-            f"{source}: unknown key '{unknown[0]}' in [realism] "
-            f"(allowed: preset, {', '.join(sorted(allowed))})"
-        )
-    parts = {}
-    for name, cls in _SECTIONS.items():
-        given = table.get(name, {})
-        if not isinstance(given, dict):
-            raise ConfigError(f"{source}: [realism.{name}] must be a table")
-        parts[name] = _build(cls, {**base.get(name, {}), **given}, f"realism.{name}", source)
-    mf = table.get("model_friction", "none")
-    if isinstance(mf, dict):
-        mf = _build(FrictionSpec, mf, "realism.model_friction", source)
-    elif mf == "none":
-        mf = None
-    elif mf != "plant":
-        raise ConfigError(
-            f"{source}: [realism] model_friction = {mf!r} must be 'none', 'plant' "
-            "or a friction table"
-        )
-    seed = table.get("seed", 0)
-    try:
-        return Realism(preset=preset, seed=seed, model_friction=mf, **parts)
-    except IiobsError as exc:
-        raise ConfigError(f"{source}: {exc}") from None
+    return Realism.parse(table or {}, source)

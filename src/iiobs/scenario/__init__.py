@@ -1,9 +1,16 @@
-"""Scenarios: the TOML file and its schema (:mod:`.spec`), resolved against the robots
-(:mod:`.setup`), and run (:mod:`.runs`); estimator knobs from tuned-settings files
-(:mod:`.knobs`)."""
+"""Scenarios: the TOML file's typed tables (:mod:`.tables`), the checked scenario
+(:mod:`.spec`), resolved against the robots (:mod:`.setup`) and run (:mod:`.runs`); estimator
+knobs from tuned-settings files (:mod:`.knobs`)."""
 
 from .knobs import load_tuned, tuned_document, tuned_knobs
-from .runs import BATCH_LOG_BYTES, PreparedRun, prepare_run, run_prepared, simulate
+from .runs import (
+    BATCH_LOG_BYTES,
+    PreparedRun,
+    prepare_run,
+    run_prepared,
+    run_scenario,
+    simulate,
+)
 from .setup import (
     Setup,
     make_delay,
@@ -14,25 +21,23 @@ from .setup import (
     vector_or_default,
 )
 from .spec import (
-    DELAY_SCHEMA,
     FEEDBACKS,
     SCENARIO_DIR,
-    SCHEMA,
     Scenario,
     arm_scenario,
     load_scenario,
     paper_scenario,
-    parse_knobs,
     parse_scenario,
     scenario_data,
+    set_key,
 )
+from .tables import ScenarioFile, parse_knobs
 
 __all__ = [
     "BATCH_LOG_BYTES",
-    "DELAY_SCHEMA",
     "FEEDBACKS",
     "SCENARIO_DIR",
-    "SCHEMA",
+    "ScenarioFile",
     "PreparedRun",
     "Scenario",
     "Setup",
@@ -49,7 +54,9 @@ __all__ = [
     "prepare_run",
     "resolve",
     "run_prepared",
+    "run_scenario",
     "scenario_data",
+    "set_key",
     "simulate",
     "tuned_document",
     "tuned_knobs",

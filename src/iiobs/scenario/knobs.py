@@ -6,8 +6,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..errors import ConfigError
-from ..schema import read_json_object
-from .spec import Scenario, parse_knobs
+from ..files import read_json_object
+from .spec import Scenario
+from .tables import parse_knobs
 
 
 def tuned_document(tuned: dict, source: dict) -> dict:
@@ -38,7 +39,7 @@ def tuned_knobs(doc: dict, where: str, scenario: Scenario) -> dict:
         src.get("kind") == "run"
         and realism.seed in trained
         and src.get("realism") == realism.preset
-        and src.get("master") == Path(scenario["robots"]["master"]).stem
+        and src.get("master") == Path(scenario.robots.master).stem
     ):
         raise ConfigError(
             f"{where}: tuned on {src['master']} under {src['realism']} with seeds "

@@ -13,11 +13,11 @@ from ..estimators import KINDS, build
 from ..model.robot import Robot
 from ..teleop import RunPlan, Teleoperator, TeleopResult
 from ..teleop.metrics import run_metrics
-from .setup import Setup, model_friction, observer_parameters, vector_or_default
-from .spec import FEEDBACKS
+from .setup import Setup, model_friction, observer_parameters, resolve, vector_or_default
+from .spec import FEEDBACKS, Scenario, arm_scenario, load_scenario
 
 
-def _estimator(name: str, robot: Robot, setup: Setup, side: str):
+def _estimator(name: str, robot: Robot, setup: Setup, side: str, knobs: dict | None):
     kind = KINDS.get(name)
     if kind is None:
         raise ConfigError(f"unknown feedback '{name}' (choose from {', '.join(FEEDBACKS)})")
@@ -26,16 +26,17 @@ def _estimator(name: str, robot: Robot, setup: Setup, side: str):
     est = build(
         name,
         robot,
-        sc.knobs.get(name, {}),
+        sc.knobs.get(name, {}) if knobs is None else knobs,
         observer,
-        rate_hz=sc["control"]["rate_hz"],
+        rate_hz=sc.control.rate_hz,
         friction=model_friction(sc.realism, robot, f"{side} {robot.name}"),
     )
     if observer is None:
         return est, {}
-    ob = sc["observer"]
-    xh0 = vector_or_default(ob[f"xh0_{side}"], np.zeros(robot.nv), f"observer xh0_{side}", robot.nv)
-    return est, {"xh0": xh0, "r0": ob["r0"]}
+    ob = sc.observer
+    given = ob.xh0_master if side == "master" else ob.xh0_slave
+    xh0 = vector_or_default(given, np.zeros(robot.nv), f"observer xh0_{side}", robot.nv)
+    return est, {"xh0": xh0, "r0": ob.r0}
 
 
 @dataclass
@@ -51,12 +52,15 @@ class PreparedRun:
     label: str
 
 
-def prepare_run(setup: Setup, feedback: str, duration: float | None = None) -> PreparedRun:
+def prepare_run(
+    setup: Setup, feedback: str, duration: float | None = None, knobs: dict | None = None
+) -> PreparedRun:
     """The run of ``setup`` with ``feedback`` velocity (state, observer, finite_difference,
-    ...), ``duration`` s (default: the scenario's); warns if its gains violate Eq. 14."""
+    ...), ``duration`` s (default: the scenario's), the estimator's ``knobs`` (default: the
+    scenario's [knobs.NAME]); warns if its gains violate Eq. 14."""
     sc = setup.scenario
-    est_m, init_m = _estimator(feedback, setup.master, setup, "master")
-    est_s, init_s = _estimator(feedback, setup.slave, setup, "slave")
+    est_m, init_m = _estimator(feedback, setup.master, setup, "master", knobs)
+    est_s, init_s = _estimator(feedback, setup.slave, setup, "slave", knobs)
     tele = Teleoperator(
         setup.master,
         setup.slave,
@@ -67,7 +71,7 @@ def prepare_run(setup: Setup, feedback: str, duration: float | None = None) -> P
         setup.delay_slave,
         setup.human,
         setup.wall,
-        measure_interaction=sc["observer"]["measure_interaction"],
+        measure_interaction=sc.observer.measure_interaction,
         realism=sc.realism,
     )
     if not tele.gain_check.satisfied:
@@ -76,13 +80,13 @@ def prepare_run(setup: Setup, feedback: str, duration: float | None = None) -> P
             "stability is not guaranteed",
             stacklevel=2,
         )
-    ctl = sc["control"]
+    ctl = sc.control
     plan = tele.plan(
-        duration if duration is not None else sc[""]["duration"],
-        1.0 / ctl["rate_hz"],
-        None if ctl["plant_dt"] == "auto" else ctl["plant_dt"],
-        ctl["log_every"],
-        ctl["integrator"],
+        duration if duration is not None else sc.duration,
+        1.0 / ctl.rate_hz,
+        None if ctl.plant_dt == "auto" else ctl.plant_dt,
+        ctl.log_every,
+        ctl.integrator,
     )
     initial = {
         "q0_master": setup.q0_master,
@@ -138,3 +142,15 @@ def simulate(
 ) -> TeleopResult:
     """One run of the scenario with ``feedback`` velocity (state, observer, finite_difference)."""
     return run_prepared([prepare_run(setup, feedback, duration)], progress)[0]
+
+
+def run_scenario(
+    scenario: Scenario | str, feedback: str = "observer", duration: float | None = None
+) -> TeleopResult:
+    """Run a scenario: a :class:`Scenario`, a scenario file's path or a robot's name (its
+    default scenario), with ``feedback`` velocity for both arms (``state`` for the baseline,
+    ``observer`` for the paper's, or any estimator name), for ``duration`` s (default: the
+    scenario's). The result holds every time series and the run's ``metrics``."""
+    if isinstance(scenario, str):
+        scenario = load_scenario(scenario) if scenario.endswith(".toml") else arm_scenario(scenario)
+    return simulate(resolve(scenario), feedback, duration)

@@ -26,21 +26,20 @@ from ..teleop import (
     design_damping,
     require_same_nv,
 )
+from . import tables
 from .spec import Scenario
+from .tables import Control, DelaySpec
 
 
-def make_delay(spec: dict, source: str) -> DelayProfile:
-    kind = spec["kind"]
-    params = {k: v for k, v in spec.items() if k != "kind"}
-    if kind == "constant":
-        return ConstantDelay(params["delay"])
-    if kind == "sinusoidal":
-        return SinusoidalDelay(
-            params["mean"], params["amplitude"], params["frequency_hz"], params["phase"]
-        )
-    if kind == "jitter":
-        return JitterDelay(**params)
-    path = Path(params["file"])
+def make_delay(spec: DelaySpec, source: str) -> DelayProfile:
+    """The delay profile of a [delay.SIDE] table (a trace file relative to ``source``)."""
+    if isinstance(spec, tables.ConstantDelayTable):
+        return ConstantDelay(spec.delay)
+    if isinstance(spec, tables.SinusoidalDelayTable):
+        return SinusoidalDelay(spec.mean, spec.amplitude, spec.frequency_hz, spec.phase)
+    if isinstance(spec, tables.JitterDelayTable):
+        return JitterDelay(spec.mean, spec.amplitude, spec.bandwidth_hz, spec.components, spec.seed)
+    path = Path(spec.file)
     if not path.is_absolute() and Path(source).parent.joinpath(path).is_file():
         path = Path(source).parent / path
     return TraceDelay.from_csv(path)
@@ -116,63 +115,57 @@ def resolve(scenario: Scenario, progress: bool = False) -> Setup:
     bounds come from the bounds cache when the same model was seen before; ``progress`` shows
     their search on a terminal."""
     sc, src = scenario, scenario.source
-    rob = sc["robots"]
-    gravity = None if rob["gravity"] else (0.0, 0.0, 0.0)
+    rob = sc.robots
+    gravity = None if rob.gravity else (0.0, 0.0, 0.0)
 
     def load(name: str) -> Robot:
         robot = load_robot(
             name,
-            locked_joints=rob["locked_joints"],
-            frame=rob["frame"],
+            locked_joints=rob.locked_joints,
+            frame=rob.frame,
             gravity=gravity,
-            chain=rob["chain"],
-            armature=rob["armature"] or None,
+            chain=rob.chain,
+            armature=rob.armature or None,
         )
         robot.require_dynamics()
         return robot
 
     # Two loads even for one model: each plant needs its own Pinocchio data.
-    master = load(rob["master"])
-    slave = load(rob["slave"] or rob["master"])
+    master = load(rob.master)
+    slave = load(rob.slave or rob.master)
     require_same_nv(master, slave)
     n = master.nv
-    ini = sc["initial"]
-    q0m = vector_or_default(ini["q_master"], master.q_reference, "initial q_master", n)
-    q0s = vector_or_default(ini["q_slave"], slave.q_reference, "initial q_slave", n)
-    v0m = vector_or_default(ini["v_master"], np.zeros(n), "initial v_master", n)
-    v0s = vector_or_default(ini["v_slave"], np.zeros(n), "initial v_slave", n)
-    duration = sc[""]["duration"]
-    dm, ds = make_delay(sc["delay.master"], src), make_delay(sc["delay.slave"], src)
+    ini = sc.initial
+    q0m = vector_or_default(ini.q_master, master.q_reference, "initial q_master", n)
+    q0s = vector_or_default(ini.q_slave, slave.q_reference, "initial q_slave", n)
+    v0m = vector_or_default(ini.v_master, np.zeros(n), "initial v_master", n)
+    v0s = vector_or_default(ini.v_slave, np.zeros(n), "initial v_slave", n)
+    duration = sc.duration
+    dm, ds = make_delay(sc.delay.master, src), make_delay(sc.delay.slave, src)
     dm.check(duration)
     ds.check(duration)
 
-    ob = sc["observer"]
+    ob = sc.observer
     cache: dict[str, Bounds] = {}
 
     def bounds_of(robot: Robot) -> Bounds:
-        if isinstance(ob["bounds"], dict):
-            spec = ob["bounds"]
-            unknown = set(spec) - {"lam1", "lam2", "c"}
-            if unknown or len(spec) != 3:
-                raise ConfigError(
-                    f"{src}: [observer] bounds takes lam1, lam2, c, got {sorted(spec)}"
-                )
-            return Bounds(lam1=float(spec["lam1"]), lam2=float(spec["lam2"]), c=float(spec["c"]))
+        if isinstance(ob.bounds, tables.BoundsTable):
+            return Bounds(lam1=ob.bounds.lam1, lam2=ob.bounds.lam2, c=ob.bounds.c)
         if robot.name not in cache:
-            budget = None if ob["budget"] == "none" else ob["budget"]
+            budget = None if ob.budget == "none" else ob.budget
             cache[robot.name] = cached_bounds(
-                robot, margin=ob["margin"], budget=budget, progress=progress
+                robot, margin=ob.margin, budget=budget, progress=progress
             )
         return cache[robot.name]
 
-    ctl = sc["control"]
-    rule = ctl["p"] if isinstance(ctl["p"], str) else None
+    ctl = sc.control
+    rule = ctl.p if isinstance(ctl.p, str) else None
     p, omega_m, omega_s, km, ks = _gains(ctl, rule, master, slave, q0m, q0s, dm, ds)
-    dt = 1.0 / ctl["rate_hz"]
+    dt = 1.0 / ctl.rate_hz
     stiff = _damping_step(master, q0m, km, dt), _damping_step(slave, q0s, ks, dt)
     if rule == "inertia" and max(stiff) >= 1.0:
         warnings.warn(
-            f"{src}: gains by p = 'inertia' would make the {ctl['rate_hz']:g} Hz loop "
+            f"{src}: gains by p = 'inertia' would make the {ctl.rate_hz:g} Hz loop "
             f"overshoot (dt x largest eigenvalue of M^-1 K = {max(stiff):.3g}; above 1 "
             "the held damping overshoots, above 2 it diverges): using p = "
             "'effective_inertia'",
@@ -184,7 +177,7 @@ def resolve(scenario: Scenario, progress: bool = False) -> Setup:
         stiff = _damping_step(master, q0m, km, dt), _damping_step(slave, q0s, ks, dt)
     if max(stiff) >= 2.0:
         raise ConfigError(
-            f"{src}: the damping is too stiff for the {ctl['rate_hz']:g} Hz control loop: dt x "
+            f"{src}: the damping is too stiff for the {ctl.rate_hz:g} Hz control loop: dt x "
             f"largest eigenvalue of M^-1 K = {max(stiff):.3g} at the start pose (must be < 2); "
             "lower [control] p or bandwidth, set k_master/k_slave, or raise rate_hz"
         )
@@ -199,35 +192,35 @@ def resolve(scenario: Scenario, progress: bool = False) -> Setup:
         k_slave=as_gain(ks),
         omega_master=as_gain(omega_m),
         omega_slave=as_gain(omega_s),
-        alpha_master=ctl["alpha_master"],
-        alpha_slave=ctl["alpha_slave"],
+        alpha_master=ctl.alpha_master,
+        alpha_slave=ctl.alpha_slave,
     )
 
-    hu = sc["human"]
+    hu = sc.human
     human = None
     axis = None
-    if hu["enabled"]:
+    if hu.enabled:
         axis, mass = mobility_axis(master, q0m)
-        if hu["axis"] != "auto":
-            axis = np.asarray(hu["axis"], float)
+        if hu.axis != "auto":
+            axis = np.asarray(hu.axis, float)
             axis = axis / np.linalg.norm(axis)
-        amplitude = hu["amplitude"] if hu["amplitude"] != "auto" else hu["acceleration"] * mass
-        offset = hu["offset"] if hu["offset"] != "auto" else amplitude / 4
-        human = HumanForce(tuple(axis), amplitude, offset, hu["frequency_hz"], rob["frame"])
-    wa = sc["wall"]
+        amplitude = hu.amplitude if hu.amplitude != "auto" else hu.acceleration * mass
+        offset = hu.offset if hu.offset != "auto" else amplitude / 4
+        human = HumanForce(tuple(axis), amplitude, offset, hu.frequency_hz, rob.frame)
+    wa = sc.wall
     wall = None
-    if wa["enabled"]:
-        if wa["normal"] == "human":
+    if wa.enabled:
+        if wa.normal == "human":
             if axis is None:
                 raise ConfigError(f"{src}: [wall] normal = 'human' needs the human force enabled")
             normal = np.asarray(axis)
         else:
-            normal = np.asarray(wa["normal"], float) / np.linalg.norm(wa["normal"])
-        if wa["point"] == "auto":
-            point = slave.frame_position(q0s) + wa["offset"] * normal
+            normal = np.asarray(wa.normal, float) / np.linalg.norm(wa.normal)
+        if wa.point == "auto":
+            point = slave.frame_position(q0s) + wa.offset * normal
         else:
-            point = np.asarray(wa["point"], float)
-        wall = Wall(tuple(point), tuple(normal), wa["stiffness"], wa["damping"], rob["frame"])
+            point = np.asarray(wa.point, float)
+        wall = Wall(tuple(point), tuple(normal), wa.stiffness, wa.damping, rob.frame)
     _check_realism(sc.realism, {"master": master, "slave": slave}, src)
     return Setup(
         sc,
@@ -247,7 +240,7 @@ def resolve(scenario: Scenario, progress: bool = False) -> Setup:
     )
 
 
-def _gains(ctl: dict, rule: str | None, master: Robot, slave: Robot, q0m, q0s, dm, ds):
+def _gains(ctl: Control, rule: str | None, master: Robot, slave: Robot, q0m, q0s, dm, ds):
     """p, omega_master, omega_slave, k_master, k_slave (Eq. 14 unless given) for a rule.
 
     Beyond the paper, per-joint p = bandwidth^2 * m_j, with omega_j = p_j / 2, the choice that
@@ -257,23 +250,23 @@ def _gains(ctl: dict, rule: str | None, master: Robot, slave: Robot, q0m, q0s, d
     shoulder) and its damping would outrun the control rate.
     """
     if rule is None:
-        p = np.asarray(ctl["p"], float)
-        omega_m, omega_s = ctl["omega_master"], ctl["omega_slave"]
+        p = np.asarray(ctl.p, float)
+        omega_m, omega_s = ctl.omega_master, ctl.omega_slave
     else:
 
         def m_of(robot: Robot, q):
             M = robot.mass_matrix(q)
             return np.diag(M) if rule == "inertia" else 1.0 / np.diag(np.linalg.inv(M))
 
-        p = ctl["bandwidth"] ** 2 * np.sqrt(m_of(master, q0m) * m_of(slave, q0s))
+        p = ctl.bandwidth**2 * np.sqrt(m_of(master, q0m) * m_of(slave, q0s))
         omega_m = omega_s = p / 2
     km, ks = design_damping(
-        dm.dbar, ds.dbar, p, omega_m, omega_s, ctl["alpha_master"], ctl["alpha_slave"]
+        dm.dbar, ds.dbar, p, omega_m, omega_s, ctl.alpha_master, ctl.alpha_slave
     )
-    if ctl["k_master"] != "eq14":
-        km = ctl["k_master"]
-    if ctl["k_slave"] != "eq14":
-        ks = ctl["k_slave"]
+    if ctl.k_master != "eq14":
+        km = np.asarray(ctl.k_master, float)
+    if ctl.k_slave != "eq14":
+        ks = np.asarray(ctl.k_slave, float)
     return p, omega_m, omega_s, km, ks
 
 
@@ -288,24 +281,26 @@ def _damping_step(robot: Robot, q: np.ndarray, k, dt: float) -> float:
 
 def observer_parameters(setup: Setup, side: str) -> dict:
     """AugmentedIIObserver's bounds and parameters for one side of a resolved scenario."""
-    ob, ctl = setup.scenario["observer"], setup.scenario["control"]
+    ob, ctl = setup.scenario.observer, setup.scenario.control
     # kx's alpha k r^2 / 4 term dominates the damping's energy (Eq. 13); with per-joint k the
     # largest is the conservative scalar
     k = np.max(np.atleast_1d(setup.gains.k_master if side == "master" else setup.gains.k_slave))
-    kx_max = ob["kx_max"]
-    if kx_max == "none":
+    kx_max: float | None
+    if ob.kx_max == "none":
         kx_max = None
-    elif kx_max == "rate":
+    elif ob.kx_max == "rate":
         # Beyond the paper, off by default: cap kx at 1 / (control period): above it the update
         # is already the model-corrected finite difference, and the cap keeps r's growth from
         # feeding ever larger gains.
-        kx_max = ctl["rate_hz"]
+        kx_max = ctl.rate_hz
+    else:
+        kx_max = ob.kx_max
     return {
         "bounds": setup.bounds_master if side == "master" else setup.bounds_slave,
-        "cr": ob["cr"],
-        "kr": ob["kr"],
-        "eps": ob["eps"],
-        "alpha": ctl[f"alpha_{side}"],
+        "cr": ob.cr,
+        "kr": ob.kr,
+        "eps": ob.eps,
+        "alpha": ctl.alpha_master if side == "master" else ctl.alpha_slave,
         "k": float(k),
         "kx_max": kx_max,
     }

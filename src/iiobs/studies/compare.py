@@ -13,7 +13,9 @@ from __future__ import annotations
 import csv
 import json
 import sys
+from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 from ..errors import ConfigError
 from ..scenario import FEEDBACKS, arm_scenario, resolve, scenario_data
@@ -183,18 +185,21 @@ def compare(
     setups = []
     for preset in realism:
         for master, slave in entries:
-            scenario = arm_scenario(master).with_realism(preset, seed)
+            changes: dict[str, Any] = {"realism.preset": preset}
+            if seed is not None:
+                changes["realism.seed"] = seed
             if slave is not None:
-                scenario.values["robots"]["slave"] = slave
+                changes["robots.slave"] = slave
             if lock:
-                scenario.values["robots"]["locked_joints"] = list(lock)
+                changes["robots.locked_joints"] = list(lock)
             if rate_hz is not None:
-                scenario.values["control"]["rate_hz"] = float(rate_hz)
+                changes["control.rate_hz"] = float(rate_hz)
             if kx_cap:
-                scenario.values["observer"]["kx_max"] = "rate"
+                changes["observer.kx_max"] = "rate"
+            scenario = arm_scenario(master).updated(changes)
             label = master if slave is None else f"{master}->{slave}"
             if doc is not None:
-                scenario.knobs = tuned_knobs(doc, str(tuned), scenario)
+                scenario = scenario.updated({"knobs": tuned_knobs(doc, str(tuned), scenario)})
             if progress:
                 print(
                     f"[{label}, {preset}] resolving (bounds from the model)...",
@@ -211,7 +216,8 @@ def compare(
             found, source = tune_on_run(
                 sc, estimators, seed=sc.realism.seed + 1, duration=duration, progress=progress
             )
-            sc.knobs = {n: t.knobs for n, t in found.items()}
+            sc = sc.updated({"knobs": {n: t.knobs for n, t in found.items()}})
+            setup = replace(setup, scenario=sc)
             knobs.setdefault(label, {})[preset] = tuned_document(found, source)
         # each run is a sweep point (robot x realism x estimator), its result kept in runs/;
         # an arm's estimators run in one call of the engine
@@ -234,7 +240,7 @@ def compare(
             if run is None:
                 raise ConfigError(f"{label} under {preset} with {fb}: {result['reason']}")
             runs[fb] = run
-            rows.append(_row(label, run, sc["control"]["rate_hz"]))
+            rows.append(_row(label, run, sc.control.rate_hz))
         per_preset.setdefault(preset, {})[label] = runs
     write_tables(rows, out)
     (out / "tuned.json").write_text(json.dumps(knobs if doc is None else doc, indent=2))

@@ -55,14 +55,14 @@ def tune_on_run(
     (measured: ur5 and panda under typical realism), so it is not used here. Returns
     ({name: Tuned}, the training runs' description)."""
     used = training_seeds(seed, not scenario.realism.is_ideal, seeds)
-    setups = [resolve(scenario.with_realism(seed=s)) for s in used]
-    duration = min(duration or scenario[""]["duration"], TRAINING_SECONDS)
-    rate = scenario["control"]["rate_hz"]
-    for setup in setups:
-        # the score needs the master's estimate, not every step of every series
-        setup.scenario.values["control"]["log_every"] = max(
-            setup.scenario["control"]["log_every"], 5
-        )
+    # the score needs the master's estimate, not every step of every series
+    log_every = max(scenario.control.log_every, 5)
+    setups = [
+        resolve(scenario.with_realism(seed=s).updated({"control.log_every": log_every}))
+        for s in used
+    ]
+    duration = min(duration or scenario.duration, TRAINING_SECONDS)
+    rate = scenario.control.rate_hz
     out = {}
     for name in tunable(names):
         if progress:
@@ -77,8 +77,7 @@ def tune_on_run(
             runs = []
             for knobs in candidates:
                 for setup in setups:
-                    setup.scenario.knobs = {name: knobs}
-                    runs.append(prepare_run(setup, name, duration))
+                    runs.append(prepare_run(setup, name, duration, knobs=knobs))
             scores = [_score(r) for r in run_prepared(runs)]
             return [max(scores[i : i + len(setups)]) for i in range(0, len(scores), len(setups))]
 

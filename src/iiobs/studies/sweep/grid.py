@@ -32,10 +32,20 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from pydantic import field_validator, model_validator
+
 from ...errors import ConfigError, IiobsError
 from ...estimators import KINDS
-from ...scenario import arm_scenario, load_scenario, paper_scenario, parse_scenario, scenario_data
-from ...schema import read_toml
+from ...files import read_toml
+from ...scenario import (
+    arm_scenario,
+    load_scenario,
+    paper_scenario,
+    parse_scenario,
+    scenario_data,
+    set_key,
+)
+from ...schema import Pos, Str, Table, setting
 
 #: Axes with a name of their own; any other axis is a dotted scenario key.
 NAMED_AXES = ("robot", "estimator", "realism", "seed", "rate")
@@ -116,17 +126,6 @@ def _slug(value) -> str:
     return re.sub(r"[^A-Za-z0-9.+-]+", "-", text).strip("-") or "x"
 
 
-def _set_path(table: dict, path: str, value) -> None:
-    """Set a dotted key; a table given where the scenario has a word (observer.bounds.lam1
-    over bounds = "estimate") replaces it."""
-    keys = path.split(".")
-    for key in keys[:-1]:
-        if not isinstance(table.get(key), dict):
-            table[key] = {}
-        table = table[key]
-    table[keys[-1]] = value
-
-
 def _flatten(table: dict, prefix: str = "") -> dict[str, Any]:
     """[base] as dotted keys (TOML's dotted keys arrive as nested tables)."""
     out = {}
@@ -143,54 +142,74 @@ def load_sweep(path: str | Path) -> Sweep:
     return parse_sweep(read_toml(path, "sweep file"), str(path), path.parent)
 
 
+class SweepFile(Table):
+    """A sweep file's keys (see the module's example)."""
+
+    UNKNOWN = "unknown key(s) {key} (allowed: {allowed})"
+    name: Str | None = setting(None, "a string", "the sweep's name (default: the file's)")
+    duration: Pos | None = setting(None, "a number > 0 (s)", "every point's run length")
+    metrics: list[Str] = setting(list(DEFAULT_METRICS), "a list of metric names")
+    knobs_from: Str | None = setting(None, "a file", "tuned knobs: an iiobs tune or compare file")
+    estimator: Str = setting("observer", "an estimator name", "when no axis names one")
+    base: dict[str, Any] = setting({}, "a table of scenario keys", "set under every point")
+    axes: dict[str, Any] = setting({}, "a table of axes", "name -> its values")
+    group_by: list[Str] | None = setting(None, "a list of axis names", "default: all but seed")
+
+    @field_validator("metrics")
+    @classmethod
+    def _metrics(cls, metrics: list[str]) -> list[str]:
+        bad = [m for m in metrics if m not in METRICS]
+        if bad:
+            raise ValueError(
+                f"unknown metric(s) {', '.join(bad)} (choose from {', '.join(METRICS)})"
+            )
+        return metrics
+
+    @field_validator("estimator")
+    @classmethod
+    def _estimator(cls, name: str) -> str:
+        if name not in KINDS:
+            raise ValueError(f"estimator {name!r} is not one of {', '.join(KINDS)}")
+        return name
+
+    @field_validator("axes")
+    @classmethod
+    def _axes(cls, axes: dict[str, Any]) -> dict[str, Any]:
+        for axis, values in axes.items():
+            if not isinstance(values, list) or not values:
+                raise ValueError(f"axis '{axis}' must be a non-empty list, got {values!r}")
+            if len(set(map(json.dumps, values))) != len(values):
+                raise ValueError(f"axis '{axis}' repeats a value")
+        return axes
+
+    @model_validator(mode="after")
+    def _groups(self) -> SweepFile:
+        if not self.axes:  # here, since a default is not validated
+            raise ValueError("[axes] must name at least one axis (e.g. seed = [0, 1])")
+        for axis in self.group_by or ():
+            if axis not in self.axes:
+                raise ValueError(f"group_by names '{axis}', which is not an axis")
+        return self
+
+
 def parse_sweep(data: dict, source: str, folder: Path = Path(".")) -> Sweep:
     """Check a sweep table and expand it into points (the product of its axes)."""
-    allowed = {"name", "duration", "metrics", "knobs_from", "estimator", "base", "axes", "group_by"}
-    unknown = set(data) - allowed
-    if unknown:
-        raise ConfigError(
-            f"{source}: unknown key(s) {', '.join(sorted(unknown))} (allowed: "
-            f"{', '.join(sorted(allowed))})"
-        )
-    axes = data.get("axes")
-    if not isinstance(axes, dict) or not axes:
-        raise ConfigError(f"{source}: [axes] must name at least one axis (e.g. seed = [0, 1])")
-    for axis, values in axes.items():
-        if not isinstance(values, list) or not values:
-            raise ConfigError(f"{source}: axis '{axis}' must be a non-empty list, got {values!r}")
-        if len(set(map(json.dumps, values))) != len(values):
-            raise ConfigError(f"{source}: axis '{axis}' repeats a value")
-    duration = data.get("duration")
-    if duration is not None and not (isinstance(duration, (int, float)) and duration > 0):
-        raise ConfigError(f"{source}: duration must be a number > 0 (s), got {duration!r}")
-    metrics = tuple(data.get("metrics", DEFAULT_METRICS))
-    bad = [m for m in metrics if m not in METRICS]
-    if bad:
-        raise ConfigError(
-            f"{source}: unknown metric(s) {', '.join(bad)} (choose from {', '.join(METRICS)})"
-        )
-    default_estimator = data.get("estimator", "observer")
-    if default_estimator not in KINDS:
-        raise ConfigError(
-            f"{source}: estimator {default_estimator!r} is not one of {', '.join(KINDS)}"
-        )
-    base = data.get("base", {})
-    if not isinstance(base, dict):
-        raise ConfigError(f"{source}: [base] must be a table of scenario keys")
-    base = dict(base)
+    sweep = SweepFile.parse(data, source)
+    axes, duration, default_estimator = sweep.axes, sweep.duration, sweep.estimator
+    base = dict(sweep.base)
     base_file = base.pop("scenario", None)
     knobs_doc = None
-    if data.get("knobs_from") is not None:
+    if sweep.knobs_from is not None:
         from ...scenario import load_tuned
 
-        knobs_path = Path(data["knobs_from"])
+        knobs_path = Path(sweep.knobs_from)
         if not knobs_path.is_absolute() and not knobs_path.is_file():
             knobs_path = folder / knobs_path
         knobs_doc = _knobs_document(knobs_path, load_tuned)
-    group_by = tuple(data.get("group_by", [a for a in axes if a != "seed"]))
-    for axis in group_by:
-        if axis not in axes:
-            raise ConfigError(f"{source}: group_by names '{axis}', which is not an axis")
+    metrics = tuple(sweep.metrics)
+    group_by = tuple(
+        sweep.group_by if sweep.group_by is not None else [a for a in axes if a != "seed"]
+    )
     flat = _flatten(base)
     _check_axes(axes, base_file, flat, default_estimator, duration, knobs_doc, source, folder)
     points = [
@@ -216,7 +235,7 @@ def parse_sweep(data: dict, source: str, folder: Path = Path(".")) -> Sweep:
             )
         seen[point.key] = point.values
     return Sweep(
-        str(data.get("name", Path(source).stem)),
+        sweep.name or Path(source).stem,
         {k: list(v) for k, v in axes.items()},
         points,
         metrics,
@@ -263,7 +282,7 @@ def _check_axes(axes, base_file, base, estimator, duration, knobs_doc, source, f
 def _knobs_document(path: Path, load_tuned) -> dict:
     """An ``iiobs tune`` file (knobs for every point), or ``iiobs compare``'s tuned.json
     (robot -> realism preset -> such a file)."""
-    from ...schema import read_json_object
+    from ...files import read_json_object
 
     doc = read_json_object(path, "knobs file")
     if "knobs" in doc and "source" in doc:
@@ -287,14 +306,14 @@ def _point(
             Path(base_file) if Path(base_file).is_absolute() else folder / base_file
         )
         if robot is not None:
-            scenario.values["robots"]["master"] = robot
+            scenario = scenario.updated({"robots.master": robot})
     elif robot is not None:
         scenario = arm_scenario(robot)
     else:
         scenario = paper_scenario()
     table = scenario_data(scenario)
     for path, value in base.items():
-        _set_path(table, path, value)
+        set_key(table, path, value)
     for axis, value in values.items():
         if axis == "estimator":
             if value not in KINDS:
@@ -307,7 +326,7 @@ def _point(
         elif axis == "rate":
             table["control"]["rate_hz"] = value
         elif axis != "robot":
-            _set_path(table, axis, value)
+            set_key(table, axis, value)
     if knobs_doc is not None:
         table["knobs"] = _knobs_for(knobs_doc, values, table, source)
     checked = parse_scenario(copy.deepcopy(table), scenario.source)

@@ -22,8 +22,8 @@ from multiprocessing import get_context
 from pathlib import Path
 
 from ...errors import ConfigError, IiobsError
+from ...files import json_default
 from ...progress import Progress
-from ...schema import json_default
 from ...teleop import TeleopResult
 from .grid import METRICS, Point, Sweep
 
