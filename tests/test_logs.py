@@ -12,7 +12,7 @@ import pytest
 import iiobs
 from iiobs.cli import main
 from iiobs.logs import load_log
-from iiobs.model.identify import (
+from iiobs.model.identification.inertia import (
     d_from_log_cholesky,
     from_log_cholesky,
     pseudo_inertia,
@@ -182,16 +182,38 @@ def test_identify_recovers_a_simulated_arm_to_the_noise_floor(tmp_path, capsys):
                 str(npz),
                 "--robot",
                 str(out),
-                "--friction",
-                str(out.with_suffix(".friction.json")),
+                "--drive",
+                str(out.with_suffix(".drive.json")),
                 "--estimators",
                 "observer_dob",
+                "finite_difference",
+                "--train-until",
+                "12",
                 "--out",
                 str(tmp_path / "e"),
             ]
         )
         == 0
     )
+    # the verdict: the best on the scored part, its knobs as a tuned.json run takes, and the
+    # model's residual, smaller with the identified drive than with the URDF alone
+    verdict = json.loads((tmp_path / "e" / "verdict.json").read_text())
+    rows = json.loads((tmp_path / "e" / "estimate.json").read_text())
+    logged = [r for r in rows if r["reference"] == verdict["reference"]]
+    assert verdict["best"] == min(logged, key=lambda r: r["rms"])["estimator"]
+    assert "Verdict: " + verdict["best"] in (tmp_path / "e" / "estimate.md").read_text()
+    tuned = json.loads((tmp_path / "e" / "tuned.json").read_text())
+    assert tuned["recommended"] == verdict["best"] and set(tuned["knobs"]) == {
+        "observer_dob",
+        "finite_difference",
+    }
+    plain = ["estimate", str(npz), "--robot", "planar_2dof", "--estimators", "observer_dob"]
+    assert main([*plain, "--out", str(tmp_path / "e0")]) == 0
+    before = json.loads((tmp_path / "e0" / "verdict.json").read_text())["residual_torque"]
+    assert max(verdict["residual_torque"]) < 0.5 * min(before)
+    run = ["run", "planar_2dof", "--feedback", verdict["best"], "--duration", "0.3"]
+    tuned_path = str(tmp_path / "e" / "tuned.json")
+    assert main([*run, "--tuned", tuned_path, "--out", str(tmp_path / "r")]) == 0
 
 
 @pytest.mark.skipif(not PANDA_LOG.is_file(), reason="shared/data/panda_real is not beside the repo")

@@ -20,7 +20,12 @@ def load_robot_of(args: argparse.Namespace, source: str):
     from ..model.robot import load_robot
 
     return load_robot(
-        source, locked_joints=args.lock, chain=args.chain, armature=args.armature, frame=args.frame
+        source,
+        locked_joints=args.lock,
+        chain=args.chain,
+        armature=args.armature,
+        frame=args.frame,
+        drive=args.drive,
     )
 
 
@@ -37,6 +42,12 @@ def robot_options(p: argparse.ArgumentParser, lock_help: str = "joints to lock")
         type=float,
         metavar="KG_M2",
         help="rotor inertia added to M's diagonal: one value or one per joint",
+    )
+    p.add_argument(
+        "--drive",
+        metavar="FILE",
+        help="a drive file of 'iiobs identify': its rotor inertia is added to M's diagonal and "
+        "its friction is the arm's (the plant's in a run; the model-based estimators' on a log)",
     )
     p.add_argument(
         "--frame", help="the frame the human and the wall act at (default: the chain's last)"
@@ -182,7 +193,7 @@ def scenario_of(args: argparse.Namespace):
         changes["robots.slave"] = args.slave
     if args.lock:
         changes["robots.locked_joints"] = list(args.lock)
-    for key in ("chain", "armature", "frame"):
+    for key in ("chain", "armature", "frame", "drive"):
         if getattr(args, key) is not None:
             changes[f"robots.{key}"] = getattr(args, key)
     if args.budget is not None:

@@ -3,11 +3,22 @@
 from __future__ import annotations
 
 import argparse
+import json
+from dataclasses import asdict
+
+import numpy as np
 
 from ..errors import LogError
 from ..estimators.kinds import KINDS
 from ..paths import output_folder
-from .common import checked_knobs, log_options, log_setup, log_summary, require_positive
+from .common import (
+    checked_knobs,
+    knobs_text,
+    log_options,
+    log_setup,
+    log_summary,
+    require_positive,
+)
 
 
 def add_parser(sub) -> None:
@@ -26,24 +37,24 @@ def add_parser(sub) -> None:
     p.add_argument(
         "--train-until", type=float, help="tune the knobs on t < T and score on t >= T only"
     )
-    p.add_argument(
-        "--friction", help="a friction file (of 'iiobs identify') for the model-based estimators"
-    )
     p.add_argument("--settle", type=float, default=0.5, help="seconds not scored at the start")
     p.add_argument("--out", default="out/estimate", help="output folder")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..model.friction import load_friction
-    from ..studies.estimate import evaluate, tune_knobs, write_report
+    from ..files import json_default
+    from ..model.drive import load_drive
+    from ..scenario.knobs import tuned_document
+    from ..studies.estimate import evaluate, tune_knobs, verdict, write_report
 
     out = output_folder(args.out)
     require_positive("--settle", args.settle, "seconds")
     log, robot, traj, n_stale, refs, observer = log_setup(args)
     friction = offset = None
-    if args.friction:
-        friction, offset = load_friction(args.friction, robot.nv)
+    if args.drive:
+        drive = load_drive(args.drive, robot.nv)
+        friction, offset = drive.friction, drive.offset
     names = [n for n in args.estimators if n != "state"]
     start = traj.t[0] + args.settle
     knobs: dict = {}
@@ -70,13 +81,57 @@ def run(args: argparse.Namespace) -> int:
         log_summary(log, robot, traj, n_stale, args, refs),
         f"Scored after t = {start:g} s; {note}"
         + (
-            f"; model-based estimators told the friction of {args.friction}"
-            if args.friction
+            f"; model-based estimators told the rotor inertia and friction of {args.drive}"
+            if args.drive
             else ""
         )
         + ".",
     ]
     write_report(out, rows, estimates, traj, refs, mask, header)
+    found = verdict(rows, robot, traj, mask, friction, offset)
+    lines = verdict_lines(found, robot.joint_names, rows)
+    (out / "verdict.json").write_text(json.dumps(asdict(found), indent=2, default=json_default))
+    written = "estimate.md, estimate.csv, estimates.npz, verdict.json, 2 figures"
+    if args.train_until is not None:
+        doc = tuned_document(
+            tuned, {"kind": "log", "file": str(log.source), "train_until": args.train_until}
+        )
+        doc["recommended"] = found.best
+        (out / "tuned.json").write_text(json.dumps(doc, indent=2, default=json_default))
+        lines.append(
+            f"Its knobs, and every tuned estimator's: {out / 'tuned.json'} (run, compare and "
+            "sweep take it as --tuned)."
+        )
+        written += " and tuned.json"
+    with (out / "estimate.md").open("a") as fh:
+        fh.write("\n" + "\n".join(lines) + "\n")
     print((out / "estimate.md").read_text(), end="")
-    print(f"wrote {out}/estimate.md, estimate.csv, estimates.npz and 2 figures")
+    print(f"wrote {out}/{written}")
     return 0
+
+
+def verdict_lines(found, joints: list[str], rows: list[dict]) -> list[str]:
+    """The recommendation: the best estimator, the model-based ones against it, and why."""
+    knobs = next(
+        r["knobs"]
+        for r in rows
+        if r["estimator"] == found.best and r["reference"] == found.reference
+    )
+    worst = int(np.argmax(found.residual_rate))
+    lines = [
+        f"Verdict: {found.best} is the best on the scored part against the {found.reference} "
+        f"reference (RMS {found.best_rms:.4g} rad/s"
+        + (f"; {knobs_text(knobs)}" if knobs else "")
+        + ")."
+    ]
+    if found.ratios:
+        lines.append(
+            "The model-based estimators trail it: "
+            + ", ".join(f"{n} {x:.2g} times its error" for n, x in found.ratios.items())
+            + ". They integrate the model's error: its torque residual through M^-1 is "
+            + ", ".join(f"{x:.3g}" for x in found.residual_rate)
+            + f" rad/s^2 RMS per joint (largest on {joints[worst]}: "
+            f"{found.residual_torque[worst]:.3g} N m of torque the model does not explain); "
+            "a better model (iiobs identify, then --drive) shrinks it."
+        )
+    return lines

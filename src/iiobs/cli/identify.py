@@ -1,9 +1,12 @@
-"""iiobs identify: inertias, friction and torque offsets from a log, written as a new URDF."""
+"""iiobs identify: bodies, rotor inertia, friction, offsets and a payload from a log, written as
+a new URDF and a drive file."""
 
 from __future__ import annotations
 
 import argparse
 import json
+
+import numpy as np
 
 from ..paths import output_file, prepare
 from .common import load_robot_of, log_options
@@ -12,38 +15,53 @@ from .common import load_robot_of, log_options
 def add_parser(sub) -> None:
     p = sub.add_parser(
         "identify",
-        help="identify inertias, friction and torque offsets from a log; write a new URDF",
+        help="identify inertias, rotor inertia, friction and offsets from a log; write a new URDF",
     )
     p.add_argument("log", help="CSV (header row) or NPZ (t, q, tau) log")
     log_options(p)
     p.add_argument(
         "--out",
         required=True,
-        help="the URDF to write (a friction file and a report are written beside it)",
+        help="the URDF to write (a drive file and a report are written beside it)",
     )
     p.add_argument(
         "--holdout",
         type=float,
         default=0.3,
-        help="fraction at the end of the log held back for the report",
+        help="fraction at the end of the log kept out of everything until the report (0: none)",
+    )
+    p.add_argument(
+        "--folds", type=int, default=5, help="blocks of time for cross-validation (default 5)"
     )
     p.add_argument(
         "--regularization",
         type=float,
-        default=1e-2,
-        help="weight pulling toward the URDF's inertias (0: none)",
+        help="weight pulling toward the URDF's inertias (default: chosen by cross-validation)",
     )
+    p.add_argument(
+        "--payload", metavar="LINK", help="identify a payload (mass, centre, inertia) on LINK"
+    )
+    p.add_argument("--no-armature", action="store_true", help="do not identify rotor inertia")
+    p.add_argument("--no-stiction", action="store_true", help="do not try a Stribeck stiction term")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from ..logs import check_width, load_log
-    from ..model.friction import save_friction
-    from ..model.identify import identify, write_urdf
+    from ..model.drive import save_drive
+    from ..model.identification import IdentifyOptions, identify, write_urdf
     from ..studies.estimate import trajectory
 
+    options = IdentifyOptions(
+        holdout=args.holdout,
+        folds=args.folds,
+        regularization=args.regularization,
+        armature=not args.no_armature,
+        payload=args.payload,
+        stribeck=not args.no_stiction,
+    )
     out = output_file(args.out, suffix=".urdf", what="URDF file")
-    friction_path = out.with_suffix(".friction.json")
+    drive_path = out.with_suffix(".drive.json")
     log = load_log(
         args.log,
         time=args.time,
@@ -56,61 +74,133 @@ def run(args: argparse.Namespace) -> int:
     robot = load_robot_of(args, args.robot)
     check_width(log, robot)
     traj, n_stale = trajectory(log, args.stale)
-    result = identify(
-        robot, traj, holdout=args.holdout, regularization=args.regularization, progress=True
-    )
+    result = identify(robot, traj, options, progress=True)
     zeroed = write_urdf(result, prepare(out))
-    save_friction(friction_path, result.friction, result.offset)
+    save_drive(drive_path, result.drive)
+    lines = report_lines(result, log.source, n_stale, args, zeroed)
+    report = out.with_suffix(".md")
+    report.write_text("\n".join(lines) + "\n")
+    out.with_suffix(".identify.json").write_text(json.dumps(summary(result, zeroed), indent=2))
+    print("\n".join(lines))
+    print(f"wrote {out}, {drive_path}, {report} and {out.with_suffix('.identify.json')}")
+    return 0
+
+
+def _list(values) -> list | None:
+    return None if values is None else np.asarray(values).tolist()
+
+
+def summary(result, zeroed: list[str]) -> dict:
+    robot, d = result.robot, result.drive
+    return {
+        "joints": robot.joint_names,
+        "rms_before": _list(result.rms_before),
+        "rms_after": _list(result.rms_after),
+        "rms_cv_before": _list(result.rms_cv_before),
+        "rms_cv": _list(result.rms_cv),
+        "rms_fit": _list(result.rms_fit),
+        "masses_before": [robot.model.inertias[j].mass for j in range(1, robot.model.njoints)],
+        "masses_after": result.pi[:, 0].tolist(),
+        "armature": _list(d.armature),
+        "friction": d.friction.as_dict(),
+        "offset": _list(d.offset),
+        "stiction_joints": result.stiction_joints,
+        "payload_link": result.payload_link,
+        "payload": _list(result.payload),
+        "regularization": result.regularization,
+        "cv_by_regularization": {f"{k:g}": v for k, v in result.cv_by_weight.items()},
+        "condition_number": result.condition_number,
+        "unidentifiable": result.unidentifiable,
+        "prior_fixes": result.prior_fixes,
+        "warnings": result.warnings,
+        "merged_links": zeroed,
+        "samples_fit": result.samples_fit,
+        "samples_held_back": result.samples_held_back,
+        "evaluations": result.cost_evaluations,
+    }
+
+
+def report_lines(result, source, n_stale: int, args, zeroed: list[str]) -> list[str]:
+    import pinocchio as pin
+
+    robot, d = result.robot, result.drive
+    tail = args.holdout > 0
+    weights = ", ".join(f"{k:g}: {v:.3g}" for k, v in sorted(result.cv_by_weight.items()))
     lines = [
-        f"`{log.source}` on {robot.name}: {traj.t.size} samples ({n_stale} stale "
-        f"{'dropped' if args.stale == 'drop' else 'kept'}); fitted on the first "
-        f"{100 * (1 - args.holdout):.0f} % ({result.samples_fit} samples used), torque RMS "
-        f"per joint (N m) on the held-back {100 * args.holdout:.0f} % "
-        f"({result.samples_held_back} samples); regularization {args.regularization:g}; "
-        f"{result.cost_evaluations} evaluations.",
+        f"`{source}` on {robot.name}: {result.samples_fit + result.samples_held_back} samples "
+        f"used ({n_stale} stale {'dropped' if args.stale == 'drop' else 'kept'}); "
+        f"{args.folds}-fold cross-validation by blocks of time on the first "
+        f"{100 * (1 - args.holdout):.0f} %"
+        + (f", the last {100 * args.holdout:.0f} % held back for this report" if tail else "")
+        + f"; {result.cost_evaluations} solver steps.",
+        f"Prior's weight {result.regularization:g} (held-back torque RMS, N m, by weight: "
+        f"{weights}); stiction term on "
+        + (", ".join(result.stiction_joints) or "no joint")
+        + (
+            f" (Stribeck velocity {d.friction.stribeck_velocity:g} rad/s)"
+            if result.stiction_joints
+            else ""
+        )
+        + f"; condition number of the excitation {result.condition_number:.3g}.",
         "",
-        "| joint | before (URDF) | after (identified) | fit part, after | viscous (N m s/rad) "
-        "| Coulomb (N m) | offset (N m) |",
-        "|---|---|---|---|---|---|---|",
+        "Torque RMS per joint (N m): cross-validated (URDF alone, identified), in the fit"
+        + (", and on the held-back tail (URDF alone, identified)" if tail else "")
+        + "; the drive's parameters.",
+        "",
+        "| joint | URDF (cv) | identified (cv) | fit | "
+        + ("URDF (tail) | identified (tail) | " if tail else "")
+        + "armature (kg m^2) | viscous (N m s/rad) | Coulomb (N m) | stiction (N m) | "
+        "offset (N m) |",
+        "|---" * (10 if tail else 8) + "|",
     ]
     for j, name in enumerate(robot.joint_names):
-        lines.append(
-            f"| {name} | {result.rms_before[j]:.3f} | {result.rms_after[j]:.3f} | "
-            f"{result.rms_fit[j]:.3f} | {result.friction.viscous[j]:.3g} | "
-            f"{result.friction.coulomb[j]:.3g} | {result.offset[j]:.3g} |"
-        )
-    lines += ["", "| body | mass before (kg) | mass after (kg) |", "|---|---|---|"]
+        cells = [
+            name,
+            f"{result.rms_cv_before[j]:.3f}",
+            f"{result.rms_cv[j]:.3f}",
+            f"{result.rms_fit[j]:.3f}",
+        ]
+        if tail:
+            cells += [f"{result.rms_before[j]:.3f}", f"{result.rms_after[j]:.3f}"]
+        cells += [
+            f"{x:.3g}"
+            for x in (
+                d.armature[j],
+                d.friction.viscous[j],
+                d.friction.coulomb[j],
+                d.friction.stiction[j],
+                d.offset[j],
+            )
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
+    lines += ["", "| body | mass, URDF (kg) | mass, identified (kg) |", "|---|---|---|"]
     for j in range(robot.nv):
         lines.append(
             f"| {robot.model.names[j + 1]} | {robot.model.inertias[j + 1].mass:.3f} | "
             f"{result.pi[j, 0]:.3f} |"
         )
+    if result.payload is not None:
+        p = pin.Inertia.FromDynamicParameters(result.payload)
+        c = ", ".join(f"{x:.3g}" for x in p.lever)
+        lines += [
+            "",
+            f"Payload on {result.payload_link}: {p.mass:.3f} kg, centre of mass ({c}) m in "
+            f"the link's frame, principal moments "
+            + ", ".join(f"{x:.3g}" for x in np.linalg.eigvalsh(p.inertia))
+            + " kg m^2.",
+        ]
+    if result.unidentifiable:
+        lines += [
+            "",
+            f"Not identifiable from this excitation (kept at the URDF's values by the prior, "
+            f"{len(result.unidentifiable)}): {', '.join(result.unidentifiable)}.",
+        ]
     if zeroed:
         lines += [
             "",
             f"Merged into the bodies above (mass 0 in the new file: load it with the "
             f"same --lock): {', '.join(zeroed)}.",
         ]
-    report = out.with_suffix(".md")
-    report.write_text("\n".join(lines) + "\n")
-    out.with_suffix(".identify.json").write_text(
-        json.dumps(
-            {
-                "joints": robot.joint_names,
-                "rms_before": result.rms_before.tolist(),
-                "rms_after": result.rms_after.tolist(),
-                "rms_fit": result.rms_fit.tolist(),
-                "masses_before": [
-                    robot.model.inertias[j].mass for j in range(1, robot.model.njoints)
-                ],
-                "masses_after": result.pi[:, 0].tolist(),
-                "merged_links": zeroed,
-                "holdout": args.holdout,
-                "regularization": args.regularization,
-            },
-            indent=2,
-        )
-    )
-    print("\n".join(lines))
-    print(f"wrote {out}, {friction_path}, {report} and {out.with_suffix('.identify.json')}")
-    return 0
+    for line in result.prior_fixes + result.warnings:
+        lines += ["", f"Warning: {line}."]
+    return lines

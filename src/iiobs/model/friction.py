@@ -11,16 +11,13 @@ term has the sign of -v, so tau_f . v <= 0: friction only dissipates.
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from functools import cached_property
-from pathlib import Path
 
 import numpy as np
 
 from ..errors import ConfigError
-from ..files import read_json_object
 
 
 def _per_joint(name: str, value, nv: int, who: str) -> np.ndarray:
@@ -127,24 +124,3 @@ class FrictionModel:
             "stribeck_velocity": self.stribeck_velocity,
             "smoothing_velocity": self.smoothing_velocity,
         }
-
-
-def save_friction(path, model: FrictionModel, offset: np.ndarray) -> None:
-    """A friction file: the model's coefficients and a torque offset per joint (N m), JSON."""
-    doc = {**model.as_dict(), "offset": np.asarray(offset, float).tolist()}
-    Path(path).write_text(json.dumps(doc, indent=2) + "\n")
-
-
-def load_friction(path, nv: int) -> tuple[FrictionModel, np.ndarray]:
-    """(friction model, torque offset) from a friction file of ``iiobs identify``."""
-    doc = read_json_object(path, "friction file")
-    known = {"viscous", "coulomb", "stiction", "stribeck_velocity", "smoothing_velocity", "offset"}
-    unknown = sorted(set(doc) - known)
-    if unknown:
-        raise ConfigError(
-            f"{path}: unknown key '{unknown[0]}' (allowed: {', '.join(sorted(known))})"
-        )
-    offset = np.asarray(doc.pop("offset", np.zeros(nv)), float)
-    if offset.shape != (nv,) or not np.all(np.isfinite(offset)):
-        raise ConfigError(f"{path}: offset must be {nv} finite numbers")
-    return FrictionModel.create(nv, who=str(path), **doc), offset

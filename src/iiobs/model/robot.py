@@ -16,6 +16,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import ModelError
+from .drive import load_drive
 from .sources import build_model_of, resolve_source
 from .tree import chain_joints, find_frame, lock_joints, tips
 
@@ -256,6 +257,7 @@ def load_robot(
     gravity: Sequence[float] | None = None,
     chain: str | None = None,
     armature: float | Sequence[float] | None = None,
+    drive: str | os.PathLike | None = None,
 ) -> Robot:
     """Load a fixed-base robot from a URDF path, a bundled name or an example-robot-data name.
 
@@ -266,7 +268,8 @@ def load_robot(
     world) and TIP, which becomes the default frame. ``frame`` is the frame used for interaction
     forces (default: the last frame on the last joint). ``gravity`` overrides the world gravity
     (m/s^2; default (0, 0, -9.81)). ``armature`` (kg m^2, one number or one per joint after
-    locking) is rotor inertia added to M's diagonal, on top of any the SRDF gives.
+    locking) is rotor inertia added to M's diagonal, on top of any the SRDF gives; so is the
+    armature of a ``drive`` file (of ``iiobs identify``).
     """
     src = resolve_source(source)
     model, q_ref, urdf = build_model_of(src)
@@ -296,6 +299,8 @@ def load_robot(
         raise ModelError(f"{src.label}: no movable joints (nothing to observe)")
     if armature is not None:
         model.armature = model.armature + _armature(armature, model, src.label)
+    if drive is not None:
+        model.armature = model.armature + load_drive(drive, model.nv).armature
     if gravity is not None:
         g = np.asarray(gravity, float)
         if g.shape != (3,):

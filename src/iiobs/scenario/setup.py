@@ -12,6 +12,8 @@ import numpy as np
 from ..errors import ConfigError, IiobsError
 from ..model.bounds import Bounds
 from ..model.bounds_cache import cached_bounds
+from ..model.drive import load_drive
+from ..model.identification import check_consistent
 from ..model.robot import Robot, load_robot
 from ..realism import Realism, realize, resolve_friction
 from ..teleop import (
@@ -110,11 +112,24 @@ def model_friction(realism: Realism, robot: Robot, who: str):
     return resolve_friction(realism.friction if isinstance(spec, str) else spec, robot, who)
 
 
+def with_drive_friction(scenario: Scenario) -> Scenario:
+    """The scenario whose [robots] drive file (if any) gives the plants' friction, in place
+    of [realism.friction]: the identified arm's own."""
+    path = scenario.robots.drive
+    if path is None:
+        return scenario
+    friction = load_drive(path).friction.as_dict()
+    return scenario.updated(
+        {f"realism.friction.{k}": v for k, v in friction.items()}
+        | {"realism.friction.scale": "absolute"}
+    )
+
+
 def resolve(scenario: Scenario, progress: bool = False) -> Setup:
     """Load the robots, compute what is 'auto', and check the delays and gains. Estimated
     bounds come from the bounds cache when the same model was seen before; ``progress`` shows
     their search on a terminal."""
-    sc, src = scenario, scenario.source
+    sc, src = with_drive_friction(scenario), scenario.source
     rob = sc.robots
     gravity = None if rob.gravity else (0.0, 0.0, 0.0)
 
@@ -126,8 +141,10 @@ def resolve(scenario: Scenario, progress: bool = False) -> Setup:
             gravity=gravity,
             chain=rob.chain,
             armature=rob.armature or None,
+            drive=rob.drive,
         )
         robot.require_dynamics()
+        check_consistent(robot.model, robot.name)
         return robot
 
     # Two loads even for one model: each plant needs its own Pinocchio data.

@@ -36,6 +36,11 @@ class Robots(Table):
     armature: NonNeg | NonNegs = setting(
         0.0, "a number or a list of numbers >= 0 (kg m^2)", "rotor inertia added to M's diagonal"
     )
+    drive: Str | None = setting(
+        None,
+        "a drive file's path (of iiobs identify)",
+        "rotor inertia added to M's diagonal; its friction is the plants'",
+    )
     gravity: Bool = setting(True, "true or false", "gravity on, and compensated by the controllers")
 
 

@@ -10,9 +10,11 @@ from __future__ import annotations
 
 import csv
 import json
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 
 from ..errors import ConfigError
 from ..estimators import KINDS, build
@@ -20,6 +22,8 @@ from ..estimators.tuning import replay, tune
 from ..logs import LogData
 from ..logs.trajectory import Trajectory, errors, local_polynomial_derivative
 from ..model.friction import FrictionModel
+from ..model.identification.design import DEGREE as ID_DEGREE
+from ..model.identification.design import half_window
 from ..progress import Progress
 
 HALF_WINDOW, DEGREE = 10, 2
@@ -111,6 +115,56 @@ def tune_knobs(
         obs = observer if KINDS[name].observer else None
         out[name] = tune(name, robot, train, obs, settle=settle, friction=friction, offset=offset)
     return out
+
+
+@dataclass
+class Verdict:
+    """The best estimator on the scored part and why the model-based ones trail it:
+    ``residual_rate`` is the model's torque residual through M^-1 (rad/s^2 RMS per joint)."""
+
+    best: str
+    best_rms: float
+    reference: str
+    ratios: dict[str, float]  # model-based estimator -> its RMS / the best's
+    residual_rate: np.ndarray
+    residual_torque: np.ndarray  # N m RMS per joint
+
+
+def verdict(
+    rows: list[dict],
+    robot,
+    traj: Trajectory,
+    mask: np.ndarray,
+    friction: FrictionModel | None = None,
+    offset: np.ndarray | None = None,
+) -> Verdict:
+    """The verdict of ``rows`` (of :func:`evaluate`) against their first reference; the model's
+    residual tau - (M qddot + C qdot + g + friction + offset) over ``mask``, with qdot and
+    qddot from the identification's non-causal local polynomial."""
+    reference = rows[0]["reference"]
+    ranked = [r for r in rows if r["reference"] == reference]
+    best = min(ranked, key=lambda r: r["rms"])
+    ratios = {
+        r["estimator"]: r["rms"] / best["rms"]
+        for r in ranked
+        if KINDS[r["estimator"]].uses_model and r["estimator"] != best["estimator"]
+    }
+    # the identification's derivatives: a shorter window differentiates the noise twice
+    half = half_window(traj)
+    v = local_polynomial_derivative(traj.t, traj.y, half, ID_DEGREE, order=1)
+    a = local_polynomial_derivative(traj.t, traj.y, half, ID_DEGREE, order=2)
+    torque, rate = [], []
+    for k in np.flatnonzero(mask):
+        q = robot.configuration(traj.y[k])
+        r = traj.u[k] - pin.rnea(robot.model, robot.data, q, v[k], a[k])
+        if friction is not None:
+            r = r + friction.torque(v[k])  # friction opposes v: the measured torque overcomes it
+        if offset is not None:
+            r = r - offset
+        torque.append(r)
+        rate.append(np.linalg.solve(robot.mass_matrix(traj.y[k]), r))
+    rms = lambda x: np.sqrt(np.mean(np.square(x), axis=0))  # noqa: E731
+    return Verdict(best["estimator"], float(best["rms"]), reference, ratios, rms(rate), rms(torque))
 
 
 def write_report(
