@@ -24,7 +24,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
-from scipy import optimize
 
 from ...errors import ConfigError, LogError
 from ...logs.trajectory import Trajectory
@@ -32,30 +31,21 @@ from ...progress import Progress
 from ..drive import Drive
 from ..friction import FrictionModel
 from ..robot import Robot
-from .convex import consistent_least_squares
 from .design import (
-    BODY_TERMS,
     FIT_RATE_HZ,
-    JOINT_TERMS,
     SMOOTHING_VELOCITY,
-    Compressed,
     Design,
     build_design,
     compress,
     half_window,
 )
 from .inertia import (
-    d_from_log_cholesky,
     defect,
-    from_log_cholesky,
-    from_pseudo_inertia,
     nearest_consistent,
-    pseudo_inertia,
-    to_log_cholesky,
 )
+from .judge import identifiability, judge, one_standard_error
+from .problem import Problem, active_columns, columns, feasible_start
 
-#: Length (m) that makes first moments and inertias comparable to masses in the prior.
-LENGTH_SCALE = 0.1
 #: Weights of the prior tried (relative: 1 weighs a body parameter's deviation, in units of
 #: its own mass, like one joint's torque residual in N m per sample).
 REGULARIZATION_GRID = (1e-4, 1e-3, 1e-2, 1e-1, 1.0)
@@ -64,21 +54,6 @@ STRIBECK_GRID = (0.05, 0.1, 0.2)
 #: A stiction term stays on a joint whose held-back mean square it lowers by this fraction:
 #: smaller gains are the noise of the blocks' split.
 STICTION_GAIN = 0.01
-#: Singular values of the column-normalised regressor below this fraction of the largest: a
-#: combination the excitation does not see (structurally zero up to round-off).
-NULL_SPACE = 1e-6
-#: A held-back error this many times the fitted one is reported as not generalising.
-OVERFIT = 2.0
-#: A mass moved by more than this factor from the URDF's is reported.
-MASS_FACTOR = 1.5
-#: A payload or joint term's coefficient costs this fraction of the torque energy it carries:
-#: nothing against the data, but a bound on terms the training blocks cannot tell apart.
-FREE_RIDGE = 1e-4
-#: Evaluations of the log-Cholesky refinement of the convex solution (it starts at the optimum).
-POLISH_EVALUATIONS = 50
-#: How far a log-Cholesky parameter may move from its start: a mass factor of 1e4 either way,
-#: which no real body needs, and which keeps exp() finite.
-LOG_RANGE = 0.5 * math.log(1e4)
 
 
 @dataclass(frozen=True)
@@ -133,116 +108,6 @@ class Identified:
     samples_fit: int = 0
     samples_held_back: int = 0
     cost_evaluations: int = 0
-
-
-@dataclass
-class _Problem:
-    """The parameter vector x = [log-Cholesky of each body, of the payload, active joint
-    terms] and its map g(x) onto the design's columns."""
-
-    nb: int
-    nv: int
-    pi0: np.ndarray  # (nb, 10) prior
-    payload: bool
-    active: np.ndarray  # over the design's columns
-    weight: float
-    start: np.ndarray  # strictly feasible g
-
-    @property
-    def n_inertial(self) -> int:
-        return 10 * (self.nb + self.payload)
-
-    def params(self, x: np.ndarray) -> np.ndarray:
-        """g(x): the design's active columns' coefficients."""
-        bodies = [from_log_cholesky(x[10 * i : 10 * i + 10]) for i in range(self.nb + self.payload)]
-        return np.concatenate([*bodies, x[self.n_inertial :]])
-
-    def d_params(self, x: np.ndarray) -> np.ndarray:
-        n = x.size
-        out = np.zeros((n, n))
-        for i in range(self.nb + self.payload):
-            s = slice(10 * i, 10 * i + 10)
-            out[s, s] = d_from_log_cholesky(x[s])
-        out[self.n_inertial :, self.n_inertial :] = np.eye(n - self.n_inertial)
-        return out
-
-    def prior(self) -> tuple[np.ndarray, np.ndarray]:
-        """(values, scales) the prior pulls the bodies toward: the URDF's, in units of each
-        body's mass and LENGTH_SCALE."""
-        lengths = np.array([1, *[LENGTH_SCALE] * 3, *[LENGTH_SCALE**2] * 6])
-        scales = [np.maximum(p[0], 1e-3) * lengths for p in self.pi0]
-        return self.pi0.reshape(-1), np.concatenate(scales)
-
-    def linear_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """Bounds of the active joint terms: >= 0 but the offsets."""
-        free = np.zeros(len(JOINT_TERMS) * self.nv, bool)
-        k = JOINT_TERMS.index("offset")
-        free[k * self.nv : (k + 1) * self.nv] = True
-        lower = np.where(free[self.active[self.n_inertial :]], -np.inf, 0.0)
-        return lower, np.full(lower.size, np.inf)
-
-    def solve(self, system: Compressed, polish: bool = False) -> tuple[np.ndarray, int]:
-        """(g, steps): the coefficients of the active columns minimising the compressed
-        residual plus the prior over consistent bodies, found as the convex problem it is in g;
-        ``polish``: then refined in Pinocchio's log-Cholesky parameters from that point."""
-        R, z = system.R[:, self.active], system.z
-        w = math.sqrt(self.weight * system.rows / self.nv)
-        prior, scale = self.prior()
-        k, n, nbody = self.n_inertial, R.shape[1], 10 * self.nb
-        prior_rows = np.zeros((n, n))
-        prior_rows[:nbody, :nbody] = np.diag(w / scale)
-        # the payload and the joint terms, which have no prior, weighed by the torque each
-        # carries: terms that cancel on the training blocks (Coulomb and offset of a joint
-        # that never reverses there) stay small
-        free = np.linalg.norm(R[:, nbody:], axis=0)
-        prior_rows[nbody:, nbody:] = np.diag(math.sqrt(FREE_RIDGE) * free)
-        lower, upper = self.linear_bounds()
-        g, steps = consistent_least_squares(
-            np.vstack([R, prior_rows]),
-            np.concatenate([z, w * prior / scale, np.zeros(n - nbody)]),
-            self.nb + self.payload,
-            lower,
-            upper,
-            self.start,
-        )
-        if not polish:
-            return g, steps
-        x0 = np.concatenate(
-            [
-                *(to_log_cholesky(g[10 * i : 10 * i + 10]) for i in range(self.nb + self.payload)),
-                g[k:],
-            ]
-        )
-        # log-Cholesky diagonals within LOG_RANGE of the start: exp() stays finite
-        x_lower = np.concatenate([np.full(k, -np.inf), lower])
-        x_upper = np.concatenate([np.full(k, np.inf), upper])
-        for i in range(self.nb + self.payload):
-            diag = 10 * i + np.arange(4)
-            x_lower[diag], x_upper[diag] = x0[diag] - LOG_RANGE, x0[diag] + LOG_RANGE
-
-        target = np.concatenate([w * prior / scale, np.zeros(n - nbody)])
-
-        def residual(x):
-            g = self.params(x)
-            return np.concatenate([R @ g - z, prior_rows @ g - target])
-
-        def jacobian(x):
-            dg = self.d_params(x)
-            return np.vstack([R @ dg, prior_rows @ dg])
-
-        sol = optimize.least_squares(
-            residual,
-            np.clip(x0, x_lower + 1e-12, x_upper - 1e-12),
-            jac=jacobian,
-            bounds=(x_lower, x_upper),
-            method="trf",
-            x_scale="jac",
-            max_nfev=POLISH_EVALUATIONS,
-            ftol=1e-10,
-            xtol=1e-12,
-        )
-        better = sol.cost < 0.5 * np.sum(residual(x0) ** 2)
-        return (self.params(sol.x) if better else g), steps + int(sol.nfev)
 
 
 def _payload_at(robot: Robot, link: str | None) -> tuple[int, pin.SE3] | None:
@@ -322,7 +187,7 @@ def identify(
     base = build_design(robot, traj, np.concatenate([fit_samples, tail]), payload_at)
     in_fit = np.arange(base.samples.size) < fit_samples.size
     nb = robot.model.njoints - 1
-    cols = _columns(nb, nv, payload_at is not None)
+    cols = columns(nb, nv, payload_at is not None)
     blocks = _blocks(np.flatnonzero(in_fit), opt.folds)
 
     def folds_of(design: Design):
@@ -345,7 +210,7 @@ def identify(
 
     evaluations = 0
 
-    def cross_validate(design: Design, prob: _Problem) -> tuple[np.ndarray, np.ndarray]:
+    def cross_validate(design: Design, prob: Problem) -> tuple[np.ndarray, np.ndarray]:
         """Per-joint held-back mean square over all blocks, and each block's mean square over
         its joints (N^2 m^2)."""
         nonlocal evaluations
@@ -362,24 +227,24 @@ def identify(
 
     has_payload = payload_at is not None
 
-    def problem(active: np.ndarray, weight: float) -> _Problem:
-        start = _start(pi0, payload_at is not None, active, cols)
-        return _Problem(nb, nv, pi0, has_payload, active, weight, start)
+    def problem(active: np.ndarray, weight: float) -> Problem:
+        start = feasible_start(pi0, payload_at is not None, active, cols)
+        return Problem(nb, nv, pi0, has_payload, active, weight, start)
 
     weights = (opt.regularization,) if opt.regularization else REGULARIZATION_GRID
     cv_by_weight: dict[float, float] = {}
-    plain = _active(cols, opt, [])
+    plain = active_columns(cols, opt.armature, [])
     trials_w = []
     for i, wgt in enumerate(weights):
         meter.note(f"cross-validating the prior's weight {wgt:g} ({i + 1}/{len(weights)})")
         mse, per_fold = cross_validate(base, problem(plain, wgt))
         cv_by_weight[wgt] = float(math.sqrt(mse.mean()))
         trials_w.append((wgt, mse, per_fold))
-    weight, mse_plain = _one_standard_error(trials_w)
+    weight, mse_plain = one_standard_error(trials_w)
     stiction: list[int] = []
     design, chosen_velocity = base, STRIBECK_GRID[0]
     if opt.stribeck:
-        every = _active(cols, opt, range(nv))
+        every = active_columns(cols, opt.armature, range(nv))
         trials = []
         for vs in STRIBECK_GRID:
             meter.note(f"cross-validating a stiction term, Stribeck velocity {vs:g} rad/s")
@@ -390,7 +255,7 @@ def identify(
         stiction = [j for j in range(nv) if mse_vs[j] < (1 - STICTION_GAIN) * mse_plain[j]]
         if stiction:
             design, chosen_velocity = trial, velocity
-    final = problem(_active(cols, opt, stiction), weight)
+    final = problem(active_columns(cols, opt.armature, stiction), weight)
     meter.note("the final fit")
     mse_cv = cross_validate(design, final)[0] if stiction else mse_plain
     folds, system, D = folds_of(design)
@@ -431,7 +296,7 @@ def identify(
     )
     pi = coef[: 10 * nb].reshape(nb, 10)
     payload = coef[10 * nb : 10 * nb + 10] if payload_at is not None else None
-    cond, unidentifiable = _identifiability(system.R, cols, robot, final.active)
+    cond, unidentifiable = identifiability(system.R, cols, robot, final.active)
     result = Identified(
         robot=robot,
         pi=pi,
@@ -453,119 +318,7 @@ def identify(
         samples_held_back=int(tail_mask.sum()),
         cost_evaluations=evaluations,
     )
-    result.warnings = _judge(result)
+    result.warnings = judge(robot, result.rms_cv, result.rms_fit, result.pi)
     for line in result.warnings:
         warnings.warn(line, stacklevel=2)
     return result
-
-
-@dataclass
-class _Columns:
-    """Names of the design's columns (bodies, payload, joint terms)."""
-
-    names: np.ndarray
-    nb: int
-    nv: int
-    payload: bool
-
-    @property
-    def size(self) -> int:
-        return self.names.size
-
-    def joint(self, term: str) -> np.ndarray:
-        start = 10 * (self.nb + self.payload) + JOINT_TERMS.index(term) * self.nv
-        return np.arange(start, start + self.nv)
-
-
-def _columns(nb: int, nv: int, payload: bool) -> _Columns:
-    names = [f"body {i}:{t}" for i in range(nb) for t in BODY_TERMS]
-    names += [f"payload:{t}" for t in BODY_TERMS] if payload else []
-    names += [f"{term} {j}" for term in JOINT_TERMS for j in range(nv)]
-    return _Columns(np.array(names), nb, nv, payload)
-
-
-def _active(cols: _Columns, opt: IdentifyOptions, stiction) -> np.ndarray:
-    active = np.ones(cols.size, bool)
-    if not opt.armature:
-        active[cols.joint("armature")] = False
-    off = [j for j in range(cols.nv) if j not in set(stiction)]
-    active[cols.joint("stiction")[off]] = False
-    return active
-
-
-def _start(pi0: np.ndarray, payload: bool, active: np.ndarray, cols: _Columns) -> np.ndarray:
-    """A strictly feasible g near the prior: each URDF body with a little mass spread over a
-    LENGTH_SCALE box added (a URDF body may sit on the consistency bound); a payload of 1 % of
-    the arm's mass, a sphere of LENGTH_SCALE radius at the link's origin; joint terms 0.01."""
-    spread = np.diag([LENGTH_SCALE**2] * 3 + [1.0])
-    bodies = [from_pseudo_inertia(pseudo_inertia(p) + 1e-3 * max(p[0], 1e-2) * spread) for p in pi0]
-    if payload:
-        m = 0.01 * float(np.sum(pi0[:, 0]))
-        sphere = pin.Inertia(m, np.zeros(3), 0.4 * m * LENGTH_SCALE**2 * np.eye(3))
-        bodies.append(sphere.toDynamicParameters())
-    k = 10 * (cols.nb + cols.payload)
-    linear = np.full(cols.size - k, 0.01)
-    return np.concatenate([*bodies, linear[active[k:]]])
-
-
-def _one_standard_error(trials) -> tuple[float, np.ndarray]:
-    """(weight, its per-joint held-back mean square): the strongest prior whose held-back
-    error is within one standard error (over the blocks) of the lowest, the usual rule for
-    a regulariser chosen by cross-validation (Hastie, Tibshirani and Friedman, The Elements
-    of Statistical Learning, 7.10): the data cannot tell it from the best, and it moves the
-    model least from the URDF."""
-    means = [per_fold.mean() for _, _, per_fold in trials]
-    lowest = int(np.argmin(means))
-    folds = trials[lowest][2]
-    limit = means[lowest] + folds.std(ddof=1) / math.sqrt(folds.size)
-    wgt, mse, _ = max((t for t, m in zip(trials, means) if m <= limit), key=lambda t: t[0])
-    return wgt, mse
-
-
-def _identifiability(R: np.ndarray, cols: _Columns, robot: Robot, active: np.ndarray):
-    """Condition number of the column-normalised regressor over what the excitation sees, and
-    the parameters that lie mostly in what it does not (kept at the URDF's values by the
-    prior). The payload's columns repeat its body's, so they are left out here."""
-    keep = active.copy()
-    if cols.payload:
-        keep[10 * cols.nb : 10 * cols.nb + 10] = False
-    A = R[:, keep]
-    norms = np.linalg.norm(A, axis=0)
-    seen = norms > 0
-    _, s, Vt = np.linalg.svd(A[:, seen] / norms[seen], full_matrices=True)
-    rank = int(np.sum(s > NULL_SPACE * s[0]))
-    null = Vt[rank:]
-    hidden = np.zeros(keep.sum(), bool)
-    hidden[~seen] = True
-    hidden[np.flatnonzero(seen)[np.sum(null**2, axis=0) > 0.5]] = True
-    names = []
-    for name in cols.names[keep][hidden]:
-        if name.startswith("body "):
-            body, term = name[5:].split(":")
-            names.append(f"{robot.model.names[int(body) + 1]}.{term}")
-        else:
-            term, j = name.split(" ")
-            names.append(f"{robot.joint_names[int(j)]}.{term}")
-    return float(s[0] / s[rank - 1]), names
-
-
-def _judge(r: Identified) -> list[str]:
-    """Warnings: joints whose held-back error is far above the fitted one, masses far from
-    the URDF's."""
-    out = []
-    for j, name in enumerate(r.robot.joint_names):
-        if r.rms_cv[j] > OVERFIT * r.rms_fit[j]:
-            out.append(
-                f"joint '{name}': held-back torque error {r.rms_cv[j]:.3g} N m is "
-                f"{r.rms_cv[j] / r.rms_fit[j]:.1f} times the fitted {r.rms_fit[j]:.3g} N m "
-                "(the fit does not generalise there: more excitation, or a torque the model lacks)"
-            )
-    m = r.robot.model
-    for j in range(1, m.njoints):
-        before, after = m.inertias[j].mass, r.pi[j - 1, 0]
-        if before > 0 and not 1 / MASS_FACTOR <= after / before <= MASS_FACTOR:
-            out.append(
-                f"the body of joint '{m.names[j]}': mass {before:.3g} kg -> {after:.3g} kg "
-                f"(x{after / before:.2f}, beyond a factor {MASS_FACTOR:g} of the URDF's)"
-            )
-    return out
