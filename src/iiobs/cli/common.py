@@ -47,7 +47,7 @@ def robot_options(p: argparse.ArgumentParser, lock_help: str = "joints to lock")
         "--drive",
         metavar="FILE",
         help="a drive file of 'iiobs identify': its rotor inertia is added to M's diagonal and "
-        "its friction is the arm's (the plant's in a run; the model-based estimators' on a log)",
+        "its friction is the arm's (the plant's in a run, the model-based estimators' in estimate)",
     )
     p.add_argument(
         "--frame", help="the frame the human and the wall act at (default: the chain's last)"
@@ -59,6 +59,19 @@ class Parser(argparse.ArgumentParser):
 
     def error(self, message: str):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def estimators_option(p: argparse.ArgumentParser) -> None:
+    from ..estimators.kinds import KINDS
+
+    p.add_argument(
+        "--estimators",
+        nargs="+",
+        choices=list(KINDS),
+        default=list(KINDS),
+        metavar="NAME",
+        help=f"which (default: all of {', '.join(KINDS)})",
+    )
 
 
 def require_positive(option: str, value: float | None, unit: str) -> None:
@@ -107,11 +120,11 @@ def realism_line(r: dict) -> str:
     return " ".join(parts)[:-1]
 
 
-def log_setup(args: argparse.Namespace):
-    """The log, its robot (width checked), trajectory, references and observer parameters."""
+def log_input(args: argparse.Namespace):
+    """The log of a command's log options, its robot (width checked), the trajectory an
+    estimator sees and the number of stale samples."""
     from ..logs import check_width, load_log
-    from ..model.bounds_cache import cached_bounds
-    from ..studies.estimate import references, trajectory
+    from ..studies.estimate import trajectory
 
     if not args.robot:
         raise ConfigError("a log needs --robot (the URDF or name of the logged arm)")
@@ -127,6 +140,15 @@ def log_setup(args: argparse.Namespace):
     robot = load_robot_of(args, args.robot)
     check_width(log, robot)
     traj, n_stale = trajectory(log, args.stale)
+    return log, robot, traj, n_stale
+
+
+def log_setup(args: argparse.Namespace):
+    """The log, its robot (width checked), trajectory, references and observer parameters."""
+    from ..model.bounds_cache import cached_bounds
+    from ..studies.estimate import references
+
+    log, robot, traj, n_stale = log_input(args)
     refs = references(traj, log.dq is not None)
     # the observer's own defaults (the paper's Section V constants) for everything but bounds
     observer = {"bounds": cached_bounds(robot, margin=args.margin, progress=True)}

@@ -6,9 +6,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..estimators.kinds import KINDS
 from ..paths import output_folder
-from .common import realism_options, require_positive
+from .common import estimators_option, realism_options, require_positive
 
 
 def add_parser(sub) -> None:
@@ -36,14 +35,7 @@ def add_parser(sub) -> None:
         help="beyond the paper: cap the observer's kx at the control rate",
     )
     realism_options(p, several=True)
-    p.add_argument(
-        "--estimators",
-        nargs="+",
-        choices=list(KINDS),
-        default=list(KINDS),
-        metavar="NAME",
-        help=f"which (default: all of {', '.join(KINDS)})",
-    )
+    estimators_option(p)
     p.add_argument(
         "--tuned",
         help="estimator knobs from a tuned.json of 'iiobs tune' (default: "

@@ -9,10 +9,10 @@ from dataclasses import asdict
 import numpy as np
 
 from ..errors import LogError
-from ..estimators.kinds import KINDS
 from ..paths import output_folder
 from .common import (
     checked_knobs,
+    estimators_option,
     knobs_text,
     log_options,
     log_setup,
@@ -25,14 +25,7 @@ def add_parser(sub) -> None:
     p = sub.add_parser("estimate", help="run every estimator over a recorded log and score it")
     p.add_argument("log", help="CSV (header row) or NPZ (t, q, tau, optional dq) log")
     log_options(p)
-    p.add_argument(
-        "--estimators",
-        nargs="+",
-        choices=list(KINDS),
-        default=list(KINDS),
-        metavar="NAME",
-        help="which (default: all)",
-    )
+    estimators_option(p)
     p.add_argument("--tuned", help="knobs from a tuned.json of 'iiobs tune'")
     p.add_argument(
         "--train-until", type=float, help="tune the knobs on t < T and score on t >= T only"

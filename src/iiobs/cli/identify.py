@@ -9,7 +9,7 @@ import json
 import numpy as np
 
 from ..paths import output_file, prepare
-from .common import load_robot_of, log_options
+from .common import log_input, log_options
 
 
 def add_parser(sub) -> None:
@@ -47,10 +47,8 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..logs import check_width, load_log
     from ..model.drive import save_drive
     from ..model.identification import IdentifyOptions, identify, write_urdf
-    from ..studies.estimate import trajectory
 
     options = IdentifyOptions(
         holdout=args.holdout,
@@ -62,18 +60,7 @@ def run(args: argparse.Namespace) -> int:
     )
     out = output_file(args.out, suffix=".urdf", what="URDF file")
     drive_path = out.with_suffix(".drive.json")
-    log = load_log(
-        args.log,
-        time=args.time,
-        q=args.q,
-        tau=args.tau,
-        velocity=args.velocity,
-        skip_bad=args.skip_bad,
-        side=args.side,
-    )
-    robot = load_robot_of(args, args.robot)
-    check_width(log, robot)
-    traj, n_stale = trajectory(log, args.stale)
+    log, robot, traj, n_stale = log_input(args)
     result = identify(robot, traj, options, progress=True)
     zeroed = write_urdf(result, prepare(out))
     save_drive(drive_path, result.drive)
@@ -116,7 +103,7 @@ def summary(result, zeroed: list[str]) -> dict:
         "merged_links": zeroed,
         "samples_fit": result.samples_fit,
         "samples_held_back": result.samples_held_back,
-        "evaluations": result.cost_evaluations,
+        "solver_steps": result.solver_steps,
     }
 
 
@@ -132,7 +119,7 @@ def report_lines(result, source, n_stale: int, args, zeroed: list[str]) -> list[
         f"{args.folds}-fold cross-validation by blocks of time on the first "
         f"{100 * (1 - args.holdout):.0f} %"
         + (f", the last {100 * args.holdout:.0f} % held back for this report" if tail else "")
-        + f"; {result.cost_evaluations} solver steps.",
+        + f"; {result.solver_steps} solver steps.",
         f"Prior's weight {result.regularization:g} (held-back torque RMS, N m, by weight: "
         f"{weights}); stiction term on "
         + (", ".join(result.stiction_joints) or "no joint")

@@ -5,10 +5,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..estimators.kinds import KINDS
 from ..paths import output_folder
 from .common import (
     budget_option,
+    estimators_option,
     knobs_text,
     log_options,
     log_setup,
@@ -35,14 +35,7 @@ def add_parser(sub) -> None:
         type=float,
         help="with --log: tune on t < T, evaluate on the rest (default: 70 %% of the log)",
     )
-    p.add_argument(
-        "--estimators",
-        nargs="+",
-        choices=list(KINDS),
-        default=list(KINDS),
-        metavar="NAME",
-        help="which (default: all)",
-    )
+    estimators_option(p)
     p.add_argument("--out", default="out/tune", help="output folder (default: out/tune)")
     p.set_defaults(func=run)
 

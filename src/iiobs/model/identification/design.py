@@ -12,7 +12,7 @@ qddot come from a non-causal local polynomial of the positions.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pinocchio as pin
@@ -57,16 +57,7 @@ class Design:
     def with_stribeck(self, velocity: float) -> Design:
         v = self.qdot
         col = np.exp(-((v / velocity) ** 2)) * np.tanh(v / SMOOTHING_VELOCITY)
-        return Design(
-            self.samples,
-            self.nv,
-            self.tau,
-            self.qdot,
-            self.qddot,
-            self.body,
-            self.payload,
-            {**self.joint, "stiction": _per_joint_columns(col)},
-        )
+        return replace(self, joint={**self.joint, "stiction": _per_joint_columns(col)})
 
     def matrix(self) -> np.ndarray:
         """All columns: body, payload, then each joint term's nv columns."""

@@ -6,8 +6,9 @@ The model is :mod:`~iiobs.model.identification.design`'s. Each body's parameters
 payload's) are Pinocchio's log-Cholesky parameters of its pseudo-inertia (Rucker and Wensing,
 "Smooth parameterization of rigid-body inertia", IEEE RA-L 2022; ``LogCholeskyParameters``
 with its analytic Jacobian), so every solution has m > 0 and moments satisfying the triangle
-inequality; armature, viscous, Coulomb and stiction are bounded >= 0. Solved with
-``scipy.optimize.least_squares`` on the QR-compressed problem.
+inequality; armature, viscous, Coulomb and stiction are bounded >= 0. The QR-compressed
+problem is solved as the convex problem it is (:mod:`~iiobs.model.identification.convex`),
+then refined in the log-Cholesky parameters.
 
 How it generalises: the part of the log before the held-back tail is cut into blocks of time;
 each block is predicted by a fit on the others (samples within the derivative's window of the
@@ -34,6 +35,7 @@ from ..robot import Robot
 from .design import (
     FIT_RATE_HZ,
     SMOOTHING_VELOCITY,
+    Compressed,
     Design,
     build_design,
     compress,
@@ -42,6 +44,7 @@ from .design import (
 from .inertia import (
     defect,
     nearest_consistent,
+    principal_moments,
 )
 from .judge import identifiability, judge, one_standard_error
 from .problem import Problem, active_columns, columns, feasible_start
@@ -62,7 +65,7 @@ class IdentifyOptions:
     ``folds``: blocks of the rest for cross-validation; ``regularization``: the prior's weight
     (None: chosen among REGULARIZATION_GRID); ``armature``: identify rotor inertia;
     ``payload``: a link of the URDF carrying an unknown payload; ``stribeck``: try a stiction
-    term per joint; ``max_evaluations``: per least-squares solve."""
+    term per joint."""
 
     holdout: float = 0.3
     folds: int = 5
@@ -70,7 +73,6 @@ class IdentifyOptions:
     armature: bool = True
     payload: str | None = None
     stribeck: bool = True
-    max_evaluations: int = 300
 
     def __post_init__(self) -> None:
         if not 0 <= self.holdout < 1:
@@ -107,7 +109,7 @@ class Identified:
     warnings: list[str] = field(default_factory=list)
     samples_fit: int = 0
     samples_held_back: int = 0
-    cost_evaluations: int = 0
+    solver_steps: int = 0
 
 
 def _payload_at(robot: Robot, link: str | None) -> tuple[int, pin.SE3] | None:
@@ -135,9 +137,7 @@ def consistent_prior(robot: Robot) -> tuple[np.ndarray, list[str]]:
         problem = defect(pi)
         if problem:
             new = nearest_consistent(pi)
-            before, after = (
-                np.linalg.eigvalsh(pin.Inertia.FromDynamicParameters(p).inertia) for p in (pi, new)
-            )
+            before, after = principal_moments(pi), principal_moments(new)
             fixes.append(
                 f"the body of joint '{m.names[j]}' is not physically consistent ({problem}): "
                 f"starting from the nearest consistent one (mass {new[0]:.4g} kg, principal "
@@ -146,6 +146,17 @@ def consistent_prior(robot: Robot) -> tuple[np.ndarray, list[str]]:
             pi = new
         pi0.append(pi)
     return np.array(pi0), fixes
+
+
+@dataclass
+class Split:
+    """A design cut for cross-validation: its matrix D, (training system, held-back rows) per
+    block of time, and the system of the whole fit part."""
+
+    design: Design
+    D: np.ndarray
+    folds: list[tuple[Compressed, np.ndarray]]
+    whole: Compressed
 
 
 def _moments(values) -> str:
@@ -169,10 +180,10 @@ def identify(
     n, nv = traj.t.size, robot.nv
     half = half_window(traj)
     stride = max(1, int(round(traj.rate_hz / FIT_RATE_HZ)))
-    split = int(round((1 - opt.holdout) * n))
+    tail_start = int(round((1 - opt.holdout) * n))
     usable = np.arange(half, n - half)  # the ends have one-sided derivatives
-    fit_samples = usable[(usable < split - half) & (usable % stride == 0)]
-    tail = usable[(usable >= split) & (usable % stride == 0)]
+    fit_samples = usable[(usable < tail_start - half) & (usable % stride == 0)]
+    tail = usable[(usable >= tail_start) & (usable % stride == 0)]
     if fit_samples.size < 10 * opt.folds or (opt.holdout > 0 and tail.size < 10):
         raise LogError(
             f"{traj.source}: {n} samples are too few to identify from with {opt.folds} folds"
@@ -190,36 +201,31 @@ def identify(
     cols = columns(nb, nv, payload_at is not None)
     blocks = _blocks(np.flatnonzero(in_fit), opt.folds)
 
-    def folds_of(design: Design):
-        """(training system, held rows) per block, and the whole fit part's system."""
+    def split(design: Design) -> Split:
+        """The design's QR-compressed training systems and held-back rows per block, and the
+        whole fit part's system: computed once per design, used by every fit on it."""
         D = design.matrix()
-        out = []
+        folds = []
         for b in blocks:
             s0, s1 = base.samples[b[0]], base.samples[b[-1]]
             near = (base.samples >= s0 - half) & (base.samples <= s1 + half)
-            train = in_fit & ~near
-            rows = design.rows(train)
-            out.append(
-                (
-                    compress(D[rows], design.tau[rows]),
-                    design.rows(np.isin(np.arange(in_fit.size), b)),
-                )
-            )
+            rows = design.rows(in_fit & ~near)
+            held = design.rows(np.isin(np.arange(in_fit.size), b))
+            folds.append((compress(D[rows], design.tau[rows]), held))
         rows = design.rows(in_fit)
-        return out, compress(D[rows], design.tau[rows]), D
+        return Split(design, D, folds, compress(D[rows], design.tau[rows]))
 
-    evaluations = 0
+    steps = 0
 
-    def cross_validate(design: Design, prob: Problem) -> tuple[np.ndarray, np.ndarray]:
+    def cross_validate(data: Split, prob: Problem) -> tuple[np.ndarray, np.ndarray]:
         """Per-joint held-back mean square over all blocks, and each block's mean square over
         its joints (N^2 m^2)."""
-        nonlocal evaluations
-        folds, _, D = folds_of(design)
+        nonlocal steps
         sse, count, per_fold = np.zeros(nv), 0, []
-        for system, held in folds:
-            g, nfev = prob.solve(system)
-            evaluations += nfev
-            err = (D[held][:, prob.active] @ g - design.tau[held]).reshape(-1, nv)
+        for system, held in data.folds:
+            g, n_steps = prob.solve(system)
+            steps += n_steps
+            err = (data.D[held][:, prob.active] @ g - data.design.tau[held]).reshape(-1, nv)
             sse += np.sum(err**2, axis=0)
             count += err.shape[0]
             per_fold.append(float(np.mean(err**2)))
@@ -228,39 +234,40 @@ def identify(
     has_payload = payload_at is not None
 
     def problem(active: np.ndarray, weight: float) -> Problem:
-        start = feasible_start(pi0, payload_at is not None, active, cols)
+        start = feasible_start(pi0, has_payload, active, cols)
         return Problem(nb, nv, pi0, has_payload, active, weight, start)
 
     weights = (opt.regularization,) if opt.regularization else REGULARIZATION_GRID
     cv_by_weight: dict[float, float] = {}
     plain = active_columns(cols, opt.armature, [])
+    data = split(base)
     trials_w = []
     for i, wgt in enumerate(weights):
         meter.note(f"cross-validating the prior's weight {wgt:g} ({i + 1}/{len(weights)})")
-        mse, per_fold = cross_validate(base, problem(plain, wgt))
+        mse, per_fold = cross_validate(data, problem(plain, wgt))
         cv_by_weight[wgt] = float(math.sqrt(mse.mean()))
         trials_w.append((wgt, mse, per_fold))
     weight, mse_plain = one_standard_error(trials_w)
     stiction: list[int] = []
-    design, chosen_velocity = base, STRIBECK_GRID[0]
+    chosen_velocity = STRIBECK_GRID[0]
     if opt.stribeck:
         every = active_columns(cols, opt.armature, range(nv))
         trials = []
         for vs in STRIBECK_GRID:
             meter.note(f"cross-validating a stiction term, Stribeck velocity {vs:g} rad/s")
-            trial = base.with_stribeck(vs)
+            trial = split(base.with_stribeck(vs))
             mse, _ = cross_validate(trial, problem(every, weight))
             trials.append((float(np.minimum(mse, mse_plain).sum()), vs, mse, trial))
         _, velocity, mse_vs, trial = min(trials, key=lambda t: t[0])
         stiction = [j for j in range(nv) if mse_vs[j] < (1 - STICTION_GAIN) * mse_plain[j]]
         if stiction:
-            design, chosen_velocity = trial, velocity
+            data, chosen_velocity = trial, velocity
     final = problem(active_columns(cols, opt.armature, stiction), weight)
     meter.note("the final fit")
-    mse_cv = cross_validate(design, final)[0] if stiction else mse_plain
-    folds, system, D = folds_of(design)
-    g, nfev = final.solve(system, polish=True)
-    evaluations += nfev
+    mse_cv = cross_validate(data, final)[0] if stiction else mse_plain
+    g, n_steps = final.solve(data.whole, polish=True)
+    steps += n_steps
+    design, D = data.design, data.D
     coef = np.zeros(cols.size)
     coef[final.active] = g
     meter.done()
@@ -275,12 +282,6 @@ def identify(
         [robot.model.inertias[j].toDynamicParameters() for j in range(1, nb + 1)]
     ).reshape(-1)
     urdf[cols.joint("armature")] = robot.model.armature
-    before_cv = np.sqrt(
-        np.mean(
-            np.concatenate([(D[h] @ urdf - design.tau[h]).reshape(-1, nv) for _, h in folds]) ** 2,
-            axis=0,
-        )
-    )
     tail_mask = ~in_fit
     drive = Drive(
         coef[cols.joint("armature")],
@@ -295,8 +296,8 @@ def identify(
         coef[cols.joint("offset")],
     )
     pi = coef[: 10 * nb].reshape(nb, 10)
-    payload = coef[10 * nb : 10 * nb + 10] if payload_at is not None else None
-    cond, unidentifiable = identifiability(system.R, cols, robot, final.active)
+    payload = coef[10 * nb : 10 * nb + 10] if has_payload else None
+    cond, unidentifiable = identifiability(data.whole.R, cols, robot, final.active)
     result = Identified(
         robot=robot,
         pi=pi,
@@ -307,7 +308,7 @@ def identify(
         rms_after=rms(coef, tail_mask) if opt.holdout > 0 else None,
         rms_cv=np.sqrt(mse_cv),
         rms_fit=rms(coef, in_fit),
-        rms_cv_before=before_cv,
+        rms_cv_before=rms(urdf, in_fit),  # nothing fitted: every block is held back
         regularization=weight,
         cv_by_weight=cv_by_weight,
         stiction_joints=[robot.joint_names[j] for j in stiction],
@@ -316,7 +317,7 @@ def identify(
         prior_fixes=fixes,
         samples_fit=int(in_fit.sum()),
         samples_held_back=int(tail_mask.sum()),
-        cost_evaluations=evaluations,
+        solver_steps=steps,
     )
     result.warnings = judge(robot, result.rms_cv, result.rms_fit, result.pi)
     for line in result.warnings:

@@ -40,7 +40,7 @@ def defect(pi: np.ndarray) -> str | None:
     if not m > 0:
         return f"mass {m:.4g} kg is not positive"
     c = np.asarray(pi[1:4]) / m
-    moments = np.linalg.eigvalsh(_inertia_about_com(np.asarray(pi, float)))
+    moments = principal_moments(pi)
     trace = float(moments.sum())
     if moments[0] < -ROUNDING * abs(trace):
         return f"principal moment {moments[0]:.4g} kg m^2 is negative (centre of mass {_vec(c)})"
@@ -50,6 +50,11 @@ def defect(pi: np.ndarray) -> str | None:
             f"({moments[0]:.4g} + {moments[1]:.4g}: the triangle inequality fails)"
         )
     return None
+
+
+def principal_moments(pi: np.ndarray) -> np.ndarray:
+    """The principal moments (kg m^2, ascending) about the centre of mass, of any ``pi``."""
+    return np.linalg.eigvalsh(_inertia_about_com(np.asarray(pi, float)))
 
 
 def _vec(c) -> str:
@@ -98,10 +103,8 @@ def to_log_cholesky(pi: np.ndarray, who: str = "a body") -> np.ndarray:
     try:
         U = np.linalg.cholesky(J[::-1, ::-1])[::-1, ::-1]
     except np.linalg.LinAlgError:
-        raise ModelError(
-            f"{who} is not physically consistent ({defect(pi) or 'pseudo-inertia not positive'}"
-            " definite)"
-        ) from None
+        problem = defect(pi) or "its pseudo-inertia is not positive definite"
+        raise ModelError(f"{who} is not physically consistent ({problem})") from None
     scale = U[3, 3]
     theta = [math.log(scale)]
     for k, (i, j) in enumerate(_ENTRIES):
