@@ -13,7 +13,7 @@ from ..errors import ConfigError, IiobsError
 from ..model.bounds import Bounds
 from ..model.bounds_cache import cached_bounds
 from ..model.drive import load_drive
-from ..model.identification import check_consistent
+from ..model.identification.inertia import check_consistent
 from ..model.robot import Robot, load_robot
 from ..realism import Realism, realize, resolve_friction
 from ..teleop import (

@@ -1,9 +1,26 @@
 """Identification from a recorded log: consistent inertias, the linear torque model, the
 cross-validated fit of bodies, rotor inertia, friction and payload, and the URDF it writes."""
 
-from .fit import Identified, IdentifyOptions, identify
-from .inertia import check_consistent, defect, nearest_consistent
-from .urdf_writer import write_urdf
+from typing import TYPE_CHECKING
+
+from ...lazy import lazy_exports
+
+# the fit's SciPy stays out of what only checks a model's bodies (every run and compare)
+_EXPORTS = {
+    "Identified": ".fit",
+    "IdentifyOptions": ".fit",
+    "identify": ".fit",
+    "check_consistent": ".inertia",
+    "defect": ".inertia",
+    "nearest_consistent": ".inertia",
+    "write_urdf": ".urdf_writer",
+}
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals())
+
+if TYPE_CHECKING:
+    from .fit import Identified, IdentifyOptions, identify
+    from .inertia import check_consistent, defect, nearest_consistent
+    from .urdf_writer import write_urdf
 
 __all__ = [
     "Identified",
