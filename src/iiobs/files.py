@@ -7,8 +7,6 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from .errors import ConfigError
 
 if sys.version_info >= (3, 11):
@@ -30,6 +28,8 @@ def read_toml(path: str | Path, what: str) -> dict:
 
 def json_default(obj):
     """``json.dumps``'s default for numpy arrays and scalars."""
+    import numpy as np  # loaded already wherever a numpy value exists: free here
+
     if isinstance(obj, np.ndarray):
         return obj.tolist()
     if isinstance(obj, np.generic):

@@ -5,8 +5,6 @@ from __future__ import annotations
 import argparse
 import json
 
-import numpy as np
-
 from .common import budget_option, load_robot_of, require_positive, robot_options
 
 
@@ -27,6 +25,8 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from ..model.bounds_cache import cached_bounds
 
     require_positive("--budget", args.budget, "seconds")

@@ -6,8 +6,6 @@ import argparse
 import json
 from dataclasses import asdict
 
-import numpy as np
-
 from ..errors import LogError
 from ..paths import output_folder
 from .common import (
@@ -105,6 +103,8 @@ def run(args: argparse.Namespace) -> int:
 
 def verdict_lines(found, joints: list[str], rows: list[dict]) -> list[str]:
     """The recommendation: the best estimator, the model-based ones against it, and why."""
+    import numpy as np
+
     knobs = next(
         r["knobs"]
         for r in rows

@@ -6,8 +6,6 @@ from __future__ import annotations
 import argparse
 import json
 
-import numpy as np
-
 from ..paths import output_file, prepare
 from .common import log_input, log_options
 
@@ -74,6 +72,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _list(values) -> list | None:
+    import numpy as np
+
     return None if values is None else np.asarray(values).tolist()
 
 
@@ -108,6 +108,7 @@ def summary(result, zeroed: list[str]) -> dict:
 
 
 def report_lines(result, source, n_stale: int, args, zeroed: list[str]) -> list[str]:
+    import numpy as np
     import pinocchio as pin
 
     robot, d = result.robot, result.drive
