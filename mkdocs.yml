@@ -22,6 +22,7 @@ nav:
   - Estimators: estimators.md
   - Realism: realism.md
   - Teleoperation: teleop.md
+  - Live teleoperation: live.md
   - Scenarios: scenario.md
   - Studies: studies.md
   - Errors, tables, files: errors.md

@@ -288,14 +288,14 @@ def test_ctrl_c_keeps_the_series_computed_so_far(driver, tmp_path, capsys, monke
 
     monkeypatch.setattr(engine, "CHUNK", 100)
     if driver == "python":
-        step = engine._Run.python_step
+        step = engine.EngineRun.python_step
 
         def interrupt_at_half_a_second(self, k):
             if k >= 500:
                 raise KeyboardInterrupt
             return step(self, k)
 
-        monkeypatch.setattr(engine._Run, "python_step", interrupt_at_half_a_second)
+        monkeypatch.setattr(engine.EngineRun, "python_step", interrupt_at_half_a_second)
         monkeypatch.setattr(engine, "driver_for", lambda tele: ("python", "the test's"))
     else:
         lib = library()

@@ -19,7 +19,7 @@ LAYERS = (
     {"realism"},
     {"teleop"},
     {"scenario"},
-    {"studies", "outputs"},
+    {"studies", "outputs", "live"},
     {"bench", "cli"},
 )
 LAYER = {part: i for i, parts in enumerate(LAYERS) for part in parts}

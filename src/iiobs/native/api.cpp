@@ -182,6 +182,7 @@ void iiobs_run_start(Run* r) { r->start(); }
 void iiobs_run_sense(Run* r, std::int64_t k) { r->sense(k); }
 void iiobs_run_estimate(Run* r, std::int64_t k, int side) { r->estimate(k, side); }
 void iiobs_run_act(Run* r, std::int64_t k) { r->act(k); }
+void iiobs_run_step(Run* r, std::int64_t k) { r->step(k); }
 
 // The compiled driver: control steps k0 <= k < k1 of each of the K runs still running.
 void iiobs_runs_advance(Run** runs, std::int64_t K, std::int64_t k0, std::int64_t k1) {

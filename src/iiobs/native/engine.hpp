@@ -192,6 +192,12 @@ struct Run : Component {
   double gravity_compensation = 1, measure_interaction = 1, residual = 0;
   double blowup_position = 1e3, blowup_velocity = 1e3;
   double chunk_start = 0, rows = 0;
+  // Live teleoperation (iiobs/live): -1 both sides here; 0 or 1 only that side, the other a
+  // peer process whose readings its channel receives from the network (and whose own
+  // channel that peer emulates). safe_mode: 0 off, 1 P+d toward hold instead of the remote
+  // reading, 2 zero torque.
+  double live_side = -1, safe_mode = 0;
+  Vec hold;
   Vec p;
   Side side[2];
   Channel* channel[2] = {nullptr, nullptr};  // 0: master -> slave (d_m), 1: slave -> master
@@ -211,6 +217,7 @@ struct Run : Component {
   void act(std::int64_t k);                   // 3. channels, P+d, log row, plants
   void step(std::int64_t k);                  // all of it
   void start();                               // the first readings (k = 0)
+  bool here(int s) const { return live_side < 0 || (int)live_side == s; }
  private:
   void interact(int s, std::int64_t row, std::int64_t sub, int stage, const double* q,
                 const double* v, double* out);

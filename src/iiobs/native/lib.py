@@ -65,6 +65,7 @@ _SIGNATURES = {
     "iiobs_run_sense": (None, [_P, _I]),
     "iiobs_run_estimate": (None, [_P, _I, c_int]),
     "iiobs_run_act": (None, [_P, _I]),
+    "iiobs_run_step": (None, [_P, _I]),
     "iiobs_runs_advance": (None, [_P, _I, _I, _I]),
     "iiobs_log_columns": (_I, [c_char_p, _I]),
 }

@@ -31,16 +31,17 @@ const int N_LOG_COLUMNS = sizeof(LOG_COLUMNS) / sizeof(LOG_COLUMNS[0]);
 
 static const char* const ROLE[2] = {"master", "slave"};
 
-Run::Run(std::int64_t nv) : n(nv), p(nv, 0.0), status(5, 0.0) {
+Run::Run(std::int64_t nv) : n(nv), hold(nv, 0.0), p(nv, 0.0), status(5, 0.0) {
   status[0] = NOT_READY;
   for (auto& [name, x] : std::vector<std::pair<const char*, double*>>{
            {"steps", &steps}, {"dt", &dt}, {"h", &h}, {"substeps", &substeps}, {"rk4", &rk4},
            {"log_every", &log_every}, {"gravity_compensation", &gravity_compensation},
            {"measure_interaction", &measure_interaction}, {"residual", &residual},
            {"blowup_position", &blowup_position}, {"blowup_velocity", &blowup_velocity},
-           {"chunk_start", &chunk_start}})
+           {"chunk_start", &chunk_start}, {"live_side", &live_side}, {"safe_mode", &safe_mode}})
     param(name, x);
   param("p", &p, nv);
+  param("hold", &hold, nv);
   state("rows", &rows);
   state("status", &status);
   state("log", &log);
@@ -89,6 +90,7 @@ std::string Run::ready() const {
     if (channel[s] == nullptr || channel[s]->n != n) return r + ": no channel of nv joints";
   }
   if (!(substeps >= 1 && dt > 0 && h > 0 && log_every >= 1 && steps >= 0)) return "bad timing";
+  if (!(live_side == -1 || live_side == 0 || live_side == 1)) return "live_side must be -1, 0 or 1";
   return "";
 }
 
@@ -238,6 +240,7 @@ void Run::sense(std::int64_t k) {
   const double t = k * dt;
   const std::int64_t row = k - (std::int64_t)chunk_start;
   for (int s = 0; s < 2; ++s) {
+    if (!here(s)) continue;
     Side& d = side[s];
     if (d.sensor == nullptr) {
       d.y = d.q;
@@ -251,7 +254,9 @@ void Run::sense(std::int64_t k) {
 
 void Run::estimate(std::int64_t k, int s) {
   Side& d = side[s];
-  if (k == 0 || d.estimator == nullptr || std::isnan(d.dt_told) || status[0] != RUNNING) return;
+  if (k == 0 || !here(s) || d.estimator == nullptr || std::isnan(d.dt_told) ||
+      status[0] != RUNNING)
+    return;
   const int code = d.estimator->step(d.y.data(), d.u_meas.data(), d.dt_told, d.v.data());
   if (code != EST_OK) {
     status[0] = ESTIMATOR_FAILED;
@@ -280,13 +285,17 @@ void Run::act(std::int64_t k) {
   if (status[0] != RUNNING) return;
   const double t = k * dt;
   const std::int64_t row = k - (std::int64_t)chunk_start;
-  // channel s carries side s's reading; the master reads channel 1 (d_s), the slave channel 0
-  for (int s = 0; s < 2; ++s) {
-    Channel& c = *channel[s];
-    const double lu = c.packet ? c.loss_u[row] : 0.0, ju = c.packet ? c.jitter_u[row] : 0.0;
-    c.send(t, side[s].y.data(), c.delay[row], lu, ju);
+  // channel s carries side s's reading; the master reads channel 1 (d_s), the slave channel 0.
+  // Live, the peer's readings were sent into this side's channel as they came from the network.
+  if (live_side < 0) {
+    for (int s = 0; s < 2; ++s) {
+      Channel& c = *channel[s];
+      const double lu = c.packet ? c.loss_u[row] : 0.0, ju = c.packet ? c.jitter_u[row] : 0.0;
+      c.send(t, side[s].y.data(), c.delay[row], lu, ju);
+    }
   }
   for (int s = 0; s < 2; ++s) {
+    if (!here(s)) continue;
     Channel& c = *channel[1 - s];
     if (!c.receive(t, c.delay[row], remote.data() + s * n)) {
       status[0] = CHANNEL_BACKWARDS;
@@ -294,10 +303,12 @@ void Run::act(std::int64_t k) {
       status[2] = 1 - s;
       return;
     }
+    if (safe_mode == 1) std::copy(hold.begin(), hold.end(), remote.begin() + s * n);
   }
   // P+d torques (Eq. 4), then the human and wall at the control instant
   double contact = 0.0;
   for (int s = 0; s < 2; ++s) {
+    if (!here(s)) continue;
     Side& d = side[s];
     if (gravity_compensation != 0) {
       iiobs_gravity(d.robot, d.y.data(), g.data());
@@ -307,6 +318,7 @@ void Run::act(std::int64_t k) {
     const double* xh = d.xh();
     const double* rq = remote.data() + s * n;
     for (std::int64_t j = 0; j < n; ++j) d.tau[j] = (d.y[j] - rq[j]) * -p[j] - d.k[j] * xh[j] + g[j];
+    if (safe_mode == 2) std::fill(d.tau.begin(), d.tau.end(), 0.0);
     interact(s, row, 0, 0, d.q.data(), d.v.data(), d.inter.data());
     if (d.interaction == WALL) {
       double depth = 0;
@@ -328,10 +340,12 @@ void Run::act(std::int64_t k) {
     return;
   }
   for (int s = 0; s < 2; ++s) {
+    if (!here(s)) continue;
     advance(s, row);
     side[s].a_ready = false;
   }
   for (int s = 0; s < 2; ++s) {
+    if (!here(s)) continue;
     if (blown(s, side[s].q, blowup_position, 0, k + 1)) return;
     if (blown(s, side[s].v, blowup_velocity, 1, k + 1)) return;
   }
@@ -345,24 +359,30 @@ void Run::step(std::int64_t k) {
   act(k);
 }
 
+// A live process logs NaN for the peer's side and, as V1, its own side's kinetic energy only
+// (iiobs/live merges the two logs).
 void Run::log_row(std::int64_t, double contact) {
   double* out = log.data() + (std::int64_t)logged * width;
-  auto put = [&](const Vec& x) { out = std::copy(x.begin(), x.end(), out); };
-  auto put_n = [&](const double* x) { out = std::copy(x, x + n, out); };
-  for (int s = 0; s < 2; ++s) put(side[s].q);
-  for (int s = 0; s < 2; ++s) put(side[s].v);
-  for (int s = 0; s < 2; ++s) put_n(side[s].xh());
-  for (int s = 0; s < 2; ++s) put(side[s].tau);
-  for (int s = 0; s < 2; ++s) put(side[s].y);
-  for (int s = 0; s < 2; ++s) put(side[s].u_meas);
-  *out++ = contact;
-  for (int s = 0; s < 2; ++s) *out++ = channel[s]->last_delay;
-  for (int s = 0; s < 2; ++s) *out++ = side[s].dt_told;
+  auto put_n = [&](const double* x, std::int64_t m, bool known) {
+    out = known ? std::copy(x, x + m, out) : std::fill_n(out, m, NaN);
+  };
+  auto put = [&](const Vec& x, bool known) { put_n(x.data(), (std::int64_t)x.size(), known); };
+  for (int s = 0; s < 2; ++s) put(side[s].q, here(s));
+  for (int s = 0; s < 2; ++s) put(side[s].v, here(s));
+  for (int s = 0; s < 2; ++s) put_n(side[s].xh(), n, here(s));
+  for (int s = 0; s < 2; ++s) put(side[s].tau, here(s));
+  for (int s = 0; s < 2; ++s) put(side[s].y, here(s));
+  for (int s = 0; s < 2; ++s) put(side[s].u_meas, here(s));
+  *out++ = here(1) ? contact : NaN;
+  for (int s = 0; s < 2; ++s) *out++ = here(1 - s) ? channel[s]->last_delay : NaN;
+  for (int s = 0; s < 2; ++s) *out++ = here(s) ? side[s].dt_told : NaN;
   double obs[2][5];
   double kinetic = 0.0, vo = 0.0;
-  Vec ee[2] = {Vec(3), Vec(3)};
+  Vec ee[2] = {Vec(3, NaN), Vec(3, NaN)};
   for (int s = 0; s < 2; ++s) {
     Side& d = side[s];
+    for (double& x : obs[s]) x = NaN;
+    if (!here(s)) continue;
     iiobs_crba(d.plant, d.q.data(), mass.data());
     double energy = 0;
     for (std::int64_t a = 0; a < n; ++a) {
@@ -371,11 +391,7 @@ void Run::log_row(std::int64_t, double contact) {
       energy += d.v[a] * rowsum;
     }
     kinetic += 0.5 * energy;
-    if (d.estimator) {
-      d.estimator->observer_log(d.v.data(), mass.data(), obs[s]);
-    } else {
-      for (double& x : obs[s]) x = NaN;
-    }
+    if (d.estimator) d.estimator->observer_log(d.v.data(), mass.data(), obs[s]);
     vo += obs[s][4];
     if (d.interaction != NO_INTERACTION) {
       ee[s] = d.pos;
@@ -395,18 +411,20 @@ void Run::log_row(std::int64_t, double contact) {
     for (int s = 0; s < 2; ++s) *out++ = obs[s][c];
   *out++ = vo;
   double dq2 = 0;
-  for (std::int64_t j = 0; j < n; ++j) {
-    const double dq = side[0].q[j] - side[1].q[j];
-    dq2 += dq * (p[j] * dq);
+  if (live_side < 0) {
+    for (std::int64_t j = 0; j < n; ++j) {
+      const double dq = side[0].q[j] - side[1].q[j];
+      dq2 += dq * (p[j] * dq);
+    }
   }
   *out++ = kinetic + 0.5 * dq2;
-  put(side[0].force);
-  put(side[1].force);
-  put(ee[1]);
-  put(ee[0]);
+  put(side[0].force, here(0));
+  put(side[1].force, here(1));
+  put(ee[1], true);
+  put(ee[0], true);
   if (residual != 0) {
-    put_n(residuals.data());
-    put_n(residuals.data() + n);
+    put_n(residuals.data(), n, here(0));
+    put_n(residuals.data() + n, n, here(1));
   }
   logged += 1;
 }

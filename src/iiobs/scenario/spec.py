@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from ..estimators import KINDS
-from ..files import read_toml
+from ..files import read_json_object, read_toml
 from ..realism import Realism
 from .tables import (
     Control,
@@ -141,6 +141,9 @@ def parse_scenario(data: dict, source: str) -> Scenario:
 
 
 def load_scenario(path: str | Path) -> Scenario:
+    """A scenario file: TOML, or the ``scenario.json`` a run wrote (every default filled in)."""
+    if str(path).endswith(".json"):
+        return parse_scenario(read_json_object(path, "scenario file"), str(path))
     return parse_scenario(read_toml(path, "scenario file"), str(path))
 
 

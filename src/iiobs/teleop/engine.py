@@ -60,7 +60,7 @@ def driver_for(tele: Teleoperator) -> tuple[str, str | None]:
     return "compiled", None
 
 
-class _Run:
+class EngineRun:
     """One run's engine objects: the C++ run with its sensors and channels, and the views the
     drivers read."""
 
@@ -194,11 +194,28 @@ class _Run:
     def running(self) -> bool:
         return self.status[0] == RUNNING and self.diverged_in_python is None
 
-    def python_step(self, k: int) -> None:
-        """Control step k, the Python estimators stepped in Python."""
+    def row_buffers(self) -> dict[str, np.ndarray]:
+        """Views of every buffer :meth:`fill` writes, one row per control step of a chunk,
+        by name: ``human``, ``sensor_ROLE.NAME``, ``channel_ROLE.NAME`` (the channel carrying
+        ROLE's readings)."""
+        views = {"human": self.native.view("human_master")}
+        for role, sensor, channel in zip(ROLES, self.sensors, self.channels):
+            if sensor is not None:
+                for name in ("pos_noise", "tau_noise", "delta", "event"):
+                    views[f"sensor_{role}.{name}"] = sensor.native.view(name)
+            packet = isinstance(channel, PacketChannel)
+            for name in ("delay", "loss_u", "jitter_u") if packet else ("delay",):
+                views[f"channel_{role}.{name}"] = channel.native.view(name)
+        return views
+
+    def python_step(self, k: int, sides: tuple[int, ...] = (0, 1)) -> None:
+        """Control step k, the Python estimators stepped in Python (of ``sides``: a live
+        process runs one)."""
         lib, ptr = self.lib, self.native.ptr
         lib.run_sense(ptr, k)
         for s, side in enumerate(self.tele.sides):
+            if s not in sides:
+                continue
             if not self.external[s]:
                 lib.run_estimate(ptr, k, s)
                 continue
@@ -330,7 +347,7 @@ def simulate(
         if engine == "compiled" and why is not None:
             raise ConfigError(f"engine 'compiled' cannot run this: {why}")
         drivers.append("python" if engine == "python" else driver)
-    runs = [_Run(tele, plan, start) for tele, start in zip(teles, starts)]
+    runs = [EngineRun(tele, plan, start) for tele, start in zip(teles, starts)]
     for run in runs:
         run.begin()
     compiled = [r for r, d in zip(runs, drivers) if d == "compiled"]

@@ -1,0 +1,152 @@
+"""Live teleoperation on this machine, timed: ``python benchmarks/live.py [--duration S]``.
+
+Runs ``iiobs live`` (master and slave as two processes over loopback UDP) and prints, then
+writes into the "Live teleoperation" section of benchmarks/RESULTS.md, four tables:
+
+1. the three pacings (hybrid, sleep, spin) on the paper's scenario with the observer;
+2. the paper's scenario for its full 40 s, state feedback and the observer, against the
+   simulated run of the same scenario;
+3. a 7-DOF pair (two Pandas, their shipped scenario) at 1 kHz, the same way;
+4. the paper's scenario under CPU load: 1, 2 and 4 busy processes on the 2 cores, bounded by
+   the run's duration.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+SECTION = "## Live teleoperation (two processes over loopback UDP)"
+BUSY = "import time\nend = time.monotonic() + {s}\nwhile time.monotonic() < end:\n    pass\n"
+
+
+def live(out: Path, *args: str) -> dict:
+    cmd = [sys.executable, "-m", "iiobs.cli", "live", *args, "--out", str(out)]
+    done = subprocess.run(cmd, capture_output=True, text=True)
+    if done.returncode != 0:
+        raise SystemExit(f"{' '.join(cmd)} failed ({done.returncode}): {done.stderr.strip()}")
+    return json.loads((out / "timing.json").read_text())["runs"]
+
+
+def _side_cells(side: dict) -> list[str]:
+    return [
+        f"{side['achieved_rate_hz']:.2f}",
+        f"{side['step_us']['p50']:.0f} / {side['step_us']['p99']:.0f}",
+        f"{side['wake_late_us']['p99']:.0f}",
+        f"{side['deadline_misses']} ({100 * side['deadline_miss_fraction']:.2f} %)",
+        f"{side['one_way_latency_us']['p50']:.0f} / {side['one_way_latency_us']['p99']:.0f}",
+        f"{side['packets']['late']}",
+    ]
+
+
+SIDE_HEAD = (
+    "rate (Hz) | step p50 / p99 (us) | wake-up late p99 (us) | deadline misses | "
+    "latency p50 / p99 (us) | late packets"
+)
+
+
+def _versus(entry: dict) -> list[str]:
+    c = entry["versus_simulated"]
+    contact = c["contact_time"]
+    return [
+        f"{c['sync_error_max']['live']:.4f} / {c['sync_error_max']['simulated']:.4f}",
+        "—" if contact["live"] is None else f"{contact['live']:.3f} / {contact['simulated']:.3f}",
+        f"{c['q_rms_difference_rad']:.2e}",
+    ]
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=40.0, help="seconds of the long runs")
+    parser.add_argument("--short", type=float, default=10.0, help="seconds of the others")
+    args = parser.parse_args()
+    tmp = Path(tempfile.mkdtemp(prefix="iiobs-live-"))
+    lines = [
+        SECTION,
+        "",
+        f"`python benchmarks/live.py` on {time.strftime('%Y-%m-%d')} ({os.cpu_count()} cores): "
+        "each side's rate, its step's work (wake-up to the datagram sent), how late it woke, "
+        "deadline misses (work ending after the next deadline), the one-way latency (kernel "
+        "stamps) and the packets that arrived after the step at which the simulation uses "
+        "them.",
+        "",
+        "### Pacing (the paper's scenario, observer, per side)",
+        "",
+        f"| pacing | side | {SIDE_HEAD} |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for pacing in ("hybrid", "sleep", "spin"):
+        runs = live(
+            tmp / pacing,
+            "--duration",
+            str(args.short),
+            "--feedback",
+            "observer",
+            "--pacing",
+            pacing,
+            "--no-compare",
+        )
+        for role, side in runs["observer"]["sides"].items():
+            lines.append(f"| {pacing} | {role} | " + " | ".join(_side_cells(side)) + " |")
+    for title, source in (("the paper's scenario", None), ("two Pandas (7 DOF)", "panda")):
+        lines += [
+            "",
+            f"### {title}, {args.duration:g} s at 1 kHz",
+            "",
+            f"| feedback | side | {SIDE_HEAD} | sync max live / sim (rad) | "
+            "contact live / sim (s) | q RMS live - sim (rad) |",
+            "|---|---|---|---|---|---|---|---|---|---|---|",
+        ]
+        extra = [source] if source else []
+        runs = live(tmp / (source or "paper"), *extra, "--duration", str(args.duration))
+        for fb, entry in runs.items():
+            for role, side in entry["sides"].items():
+                cells = _side_cells(side) + (_versus(entry) if role == "master" else ["", "", ""])
+                lines.append(f"| {fb} | {role} | " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        f"### Under CPU load (the paper's scenario, observer, {args.short:g} s)",
+        "",
+        f"| busy processes | side | {SIDE_HEAD} | sync max live / sim (rad) | "
+        "contact live / sim (s) | q RMS live - sim (rad) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for busy in (0, 1, 2, 4):
+        load = [
+            subprocess.Popen([sys.executable, "-c", BUSY.format(s=args.short + 15)])
+            for _ in range(busy)
+        ]
+        try:
+            runs = live(
+                tmp / f"busy{busy}", "--duration", str(args.short), "--feedback", "observer"
+            )
+        finally:
+            for p in load:
+                p.kill()
+        entry = runs["observer"]
+        for role, side in entry["sides"].items():
+            cells = _side_cells(side) + (_versus(entry) if role == "master" else ["", "", ""])
+            lines.append(f"| {busy} | {role} | " + " | ".join(cells) + " |")
+    text = "\n".join(lines) + "\n"
+    print(text)
+    results = HERE / "RESULTS.md"
+    old = results.read_text()
+    if SECTION in old:
+        before, rest = old.split(SECTION, 1)
+        after = rest[rest.find("\n## ") + 1 :] if "\n## " in rest else ""
+    else:
+        cut = old.find("## First contact")
+        before, after = (old, "") if cut < 0 else (old[:cut], old[cut:])
+    results.write_text(before.rstrip() + "\n\n" + text + ("\n" + after if after else ""))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

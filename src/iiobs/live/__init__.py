@@ -1,0 +1,64 @@
+"""Live teleoperation: master and slave as separate processes, each paced by the wall clock,
+exchanging versioned UDP datagrams (:mod:`.packet`) through a socket each (:mod:`.link`),
+started by a clock-offset handshake (:mod:`.handshake`, :mod:`.clock`); one side's loop
+(:mod:`.side`, its settings in :mod:`.options`), both sides on one machine with their logs
+merged (:mod:`.session`), and the timing report (:mod:`.report`)."""
+
+from typing import TYPE_CHECKING
+
+from ..lazy import lazy_exports
+
+# the command line reads the options' choices from here before any scenario is loaded
+_EXPORTS = {
+    "ON_FAULT": ".options",
+    "PACING": ".options",
+    "ClockOffset": ".clock",
+    "Pacer": ".clock",
+    "offset_from": ".clock",
+    "HEADER": ".packet",
+    "VERSION": ".packet",
+    "Kind": ".packet",
+    "Packet": ".packet",
+    "PacketError": ".packet",
+    "StateWriter": ".packet",
+    "decode": ".packet",
+    "encode": ".packet",
+    "LiveOptions": ".options",
+    "LiveSide": ".side",
+    "SideOutcome": ".side",
+    "serve": ".side",
+    "LiveRun": ".session",
+    "merge": ".session",
+    "run_live": ".session",
+}
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals())
+
+if TYPE_CHECKING:
+    from .clock import ClockOffset, Pacer, offset_from
+    from .options import ON_FAULT, PACING, LiveOptions
+    from .packet import HEADER, VERSION, Kind, Packet, PacketError, StateWriter, decode, encode
+    from .session import LiveRun, merge, run_live
+    from .side import LiveSide, SideOutcome, serve
+
+__all__ = [
+    "ClockOffset",
+    "HEADER",
+    "Kind",
+    "LiveOptions",
+    "LiveRun",
+    "LiveSide",
+    "ON_FAULT",
+    "PACING",
+    "Pacer",
+    "Packet",
+    "PacketError",
+    "SideOutcome",
+    "StateWriter",
+    "VERSION",
+    "decode",
+    "encode",
+    "merge",
+    "offset_from",
+    "run_live",
+    "serve",
+]

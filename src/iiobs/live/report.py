@@ -1,0 +1,131 @@
+"""The timing report of a live run: per side, the loop's achieved rate, step times, deadline
+misses and the network's one-way latency and packet counts; and the live run against the
+simulated run of the same scenario."""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: Percentiles the report gives.
+PERCENTILES = (50, 90, 99, 99.9)
+
+
+def _percentiles_us(ns: np.ndarray) -> dict:
+    x = ns[np.isfinite(ns)] * 1e-3
+    if x.size == 0:
+        return {"n": 0}
+    out = {f"p{p:g}": float(np.percentile(x, p)) for p in PERCENTILES}
+    out.update(max=float(x.max()), mean=float(x.mean()), n=int(x.size))
+    return out
+
+
+def side_timing(timing: dict, arrays: dict[str, np.ndarray]) -> dict:
+    """One side's report from what it wrote (its ROLE.json timing and ROLE.npz arrays)."""
+    period_ns = 1e9 / timing["control_rate_hz"]
+    late, compute = arrays["timing_late_ns"], arrays["timing_compute_ns"]
+    ran = late.size
+    starts = np.arange(ran) * period_ns + late
+    span = float(starts[-1] - starts[0]) if ran > 1 else 0.0
+    # a step misses its deadline when its work ends after the next step's deadline
+    misses = int(np.count_nonzero(late + compute > period_ns))
+    received = arrays["packet_arrived_step"] >= 0
+    lateness = arrays["packet_lateness_steps"][received]
+    return {
+        **{k: timing[k] for k in ("role", "pacing", "steps_run", "fault", "safe_state")},
+        "control_rate_hz": timing["control_rate_hz"],
+        "achieved_rate_hz": (ran - 1) / (span * 1e-9) if span > 0 else None,
+        "rate_error": ((ran - 1) / (span * 1e-9)) / timing["control_rate_hz"] - 1
+        if span > 0
+        else None,
+        "wake_late_us": _percentiles_us(late),
+        "step_us": _percentiles_us(compute),
+        "deadline_misses": misses,
+        "deadline_miss_fraction": misses / ran if ran else 0.0,
+        "one_way_latency_us": _percentiles_us(arrays["packet_latency_ns"]),
+        "packets": {
+            **timing["packets"],
+            "late_steps_max": int(lateness.max()) if lateness.size else 0,
+        },
+        "drops": timing["drops"],
+        "clock": timing["clock"],
+    }
+
+
+def comparison(live: dict, simulated: dict, q_rms: float) -> dict:
+    """The live run's metrics against the simulated run's."""
+    out: dict = {"q_rms_difference_rad": q_rms}
+    for key in ("sync_error_max", "sync_error_rms", "contact_time"):
+        a, b = live.get(key), simulated.get(key)
+        out[key] = {
+            "live": a,
+            "simulated": b,
+            "difference": None if a is None or b is None else a - b,
+        }
+    return out
+
+
+#: The rows of a side's table: label, and how to read it from the side's report.
+_ROWS = (
+    ("steps run", lambda s: s["steps_run"]),
+    (
+        "control rate / achieved (Hz)",
+        lambda s: f"{s['control_rate_hz']:g} / {s['achieved_rate_hz']:.3f}",
+    ),
+    ("wake-up late p50 / p99 / max (us)", lambda s: _trio(s["wake_late_us"])),
+    ("step time p50 / p99 / max (us)", lambda s: _trio(s["step_us"])),
+    (
+        "deadline misses",
+        lambda s: f"{s['deadline_misses']} ({100 * s['deadline_miss_fraction']:.3f} %)",
+    ),
+    ("one-way latency p50 / p99 / max (us)", lambda s: _trio(s["one_way_latency_us"])),
+    ("packets received / lost", lambda s: f"{s['packets']['received']} / {s['packets']['lost']}"),
+    (
+        "reordered / late (most steps late)",
+        lambda s: (
+            f"{s['packets']['reordered']} / {s['packets']['late']} "
+            f"({s['packets']['late_steps_max']})"
+        ),
+    ),
+    ("dropped datagrams", lambda s: sum(s["drops"].values())),
+    (
+        "clock offset (us, +- bound)",
+        lambda s: (
+            f"{s['clock']['offset_ns'] * 1e-3:.1f} +- {s['clock']['error_bound_ns'] * 1e-3:.1f}"
+        ),
+    ),
+    ("fault", lambda s: s["fault"]),
+)
+
+
+def markdown(report: dict) -> list[str]:
+    """The report as markdown lines: per feedback, a table of both sides and one of the live
+    run against the simulated one."""
+    lines = []
+    for fb, entry in report["runs"].items():
+        lines += [f"## {fb}", "", "| | master | slave |", "|---|---|---|"]
+        sides = [entry["sides"].get(r) for r in ("master", "slave")]
+        for label, get in _ROWS:
+            cells = ["—" if side is None or get(side) is None else str(get(side)) for side in sides]
+            lines.append(f"| {label} | " + " | ".join(cells) + " |")
+        cmp = entry.get("versus_simulated")
+        if cmp:
+            lines += ["", "| metric | live | simulated | difference |", "|---|---|---|---|"]
+            for key in ("sync_error_max", "sync_error_rms", "contact_time"):
+                c = cmp[key]
+                lines.append(
+                    f"| {key} | {_num(c['live'])} | {_num(c['simulated'])} | "
+                    f"{_num(c['difference'])} |"
+                )
+            lines.append(f"| q RMS difference (rad) | {_num(cmp['q_rms_difference_rad'])} | | |")
+        lines.append("")
+    return lines
+
+
+def _trio(p: dict) -> str:
+    if not p.get("n"):
+        return "—"
+    return f"{p['p50']:.1f} / {p['p99']:.1f} / {p['max']:.1f}"
+
+
+def _num(x) -> str:
+    return "—" if x is None else f"{x:.6g}"

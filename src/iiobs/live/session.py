@@ -1,0 +1,210 @@
+"""``iiobs live``: both sides as two processes on this machine, their logs merged into the
+result :func:`iiobs.scenario.simulate` gives (metrics, logs, figures), with the timing report
+and the simulated run of the same scenario to compare with."""
+
+from __future__ import annotations
+
+import json
+import socket
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..native import library
+from ..native.lib import log_columns
+from ..scenario.runs import PreparedRun
+from ..teleop import TeleopResult
+from ..teleop.metrics import run_metrics
+from .options import ROLES
+from .report import side_timing
+
+#: Columns a side logs for the other: the delay column of a channel is its receiver's.
+_SOURCE = {
+    "delay_master": "slave",
+    "delay_slave": "master",
+    "contact": "slave",
+    "force_human": "master",
+    "force_wall": "slave",
+}
+
+
+def free_ports(count: int, host: str = "127.0.0.1") -> list[int]:
+    """Ports the system gives as free now (UDP) on ``host``."""
+    socks = [socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(count)]
+    try:
+        for s in socks:
+            s.bind((host, 0))
+        return [s.getsockname()[1] for s in socks]
+    finally:
+        for s in socks:
+            s.close()
+
+
+@dataclass
+class SideFiles:
+    """What one side wrote: its log and timing arrays, its report, its exit."""
+
+    role: str
+    arrays: dict[str, np.ndarray]
+    doc: dict
+    code: int
+    message: str
+
+    @classmethod
+    def read(cls, folder: Path, role: str, code: int, message: str) -> SideFiles | None:
+        npz, doc = folder / f"{role}.npz", folder / f"{role}.json"
+        if not npz.is_file() or not doc.is_file():
+            return None
+        with np.load(npz) as data:
+            arrays = {k: data[k] for k in data.files}
+        return cls(role, arrays, json.loads(doc.read_text()), code, message)
+
+
+def merge(prepared: PreparedRun, master: SideFiles, slave: SideFiles, wall: float) -> TeleopResult:
+    """The run's result from the two sides' logs: each column from the side that computed
+    it, V1 and Vo summed over both (each side logs its own part)."""
+    tele, plan = prepared.tele, prepared.plan
+    sides = {"master": master.arrays, "slave": slave.arrays}
+    n_rows = min(master.arrays["t"].size, slave.arrays["t"].size)
+    t = master.arrays["t"][:n_rows]
+    series: dict[str, np.ndarray] = {}
+    for name, _, residual in log_columns(library()):
+        if residual and tele.realism is None:
+            continue
+        if name in ("Vo", "V1"):
+            continue
+        role = _SOURCE.get(name) or ("master" if name.endswith("_master") else "slave")
+        series[name] = sides[role][name][:n_rows].copy()
+    series["Vo"] = (master.arrays["Vo"] + slave.arrays["Vo"])[:n_rows]
+    dq = series["q_master"] - series["q_slave"]
+    series["V1"] = (master.arrays["V1"] + slave.arrays["V1"])[:n_rows] + 0.5 * np.einsum(
+        "ij,j,ij->i", dq, tele.p, dq
+    )
+    info = tele.run_info(plan, t, wall, "live")
+    if tele.realism is not None:
+        info["realism_stats"] = {
+            role: doc.doc["info"]["realism_stats"][role]
+            for role, doc in (("master", master), ("slave", slave))
+        }
+    setup = prepared.setup
+    info.update(
+        scenario=setup.scenario.name,
+        feedback=prepared.feedback,
+        bounds_master=setup.bounds_master.as_dict(),
+        bounds_slave=setup.bounds_slave.as_dict(),
+        live={role: doc.doc["timing"] for role, doc in (("master", master), ("slave", slave))},
+    )
+    divergence = master.doc["info"]["divergence"] or slave.doc["info"]["divergence"]
+    result = TeleopResult(t, series, info)
+    result.metrics = run_metrics(result)
+    if divergence:
+        result.metrics.update(stable=False, diverged=divergence)
+    return result
+
+
+@dataclass
+class LiveRun:
+    """One feedback's live run: the merged result (None when a side wrote nothing), each
+    side's report and exit."""
+
+    feedback: str
+    result: TeleopResult | None
+    sides: dict[str, dict]
+    codes: dict[str, int]
+    messages: dict[str, str]
+
+
+def run_live(
+    prepared: PreparedRun,
+    scenario_file: Path,
+    folder: Path,
+    serve_options: list[str],
+    host: str = "127.0.0.1",
+    ports: tuple[int, int] | None = None,
+    start_timeout: float = 60.0,
+    master_extra: list[str] | None = None,
+) -> LiveRun:
+    """Both sides of ``prepared`` live, each an ``iiobs serve`` process reading
+    ``scenario_file`` and writing to ``folder``; waits for both (the scenario's duration, plus
+    their start-up)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    for role in ROLES:
+        for suffix in (".npz", ".json"):
+            (folder / f"{role}{suffix}").unlink(missing_ok=True)
+    master_port, slave_port = ports if ports is not None else free_ports(2, host)
+    from .handshake import new_session
+
+    common = [
+        "--scenario",
+        str(scenario_file),
+        "--feedback",
+        prepared.feedback,
+        "--duration",
+        repr(prepared.plan.duration),
+        "--session",
+        str(new_session()),
+        "--bind",
+        host,
+        "--peer",
+        host,
+        "--master-port",
+        str(master_port),
+        "--slave-port",
+        str(slave_port),
+        "--start-timeout",
+        repr(start_timeout),
+        "--out",
+        str(folder),
+        *serve_options,
+    ]
+    procs = {
+        role: subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "iiobs.cli",
+                "serve",
+                role,
+                *common,
+                *(master_extra or [] if role == "master" else []),
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for role in ROLES
+    }
+    started = time.perf_counter()
+    limit = prepared.plan.duration + start_timeout + 60.0
+    codes, messages = {}, {}
+    try:
+        for role, proc in procs.items():
+            remaining = max(1.0, limit - (time.perf_counter() - started))
+            try:
+                stdout, stderr = proc.communicate(timeout=remaining)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                stdout, stderr = proc.communicate()
+                stderr += f"\nthe {role} did not finish within {limit:.0f} s and was stopped"
+            codes[role] = proc.returncode
+            text = [line for line in (stderr + "\n" + stdout).splitlines() if line.strip()]
+            messages[role] = text[-1] if text else ""
+    finally:
+        for proc in procs.values():
+            if proc.poll() is None:
+                proc.kill()
+    wall = time.perf_counter() - started
+    files = {role: SideFiles.read(folder, role, codes[role], messages[role]) for role in ROLES}
+    sides = {
+        role: side_timing(f.doc["timing"], f.arrays) for role, f in files.items() if f is not None
+    }
+    master, slave = files["master"], files["slave"]
+    result = None if master is None or slave is None else merge(prepared, master, slave, wall)
+    if result is None and all(code == 2 for code in codes.values()):
+        raise ConfigError(messages["master"].removeprefix("iiobs: error: "))
+    return LiveRun(prepared.feedback, result, sides, codes, messages)

@@ -1,0 +1,415 @@
+"""One side of a live run (``iiobs serve master|slave``): its arm's plant, sensor, estimator
+and P+d controller in the engine, stepped at the control rate on the wall clock, exchanging
+STATE datagrams with the peer process.
+
+The side builds the same engine run as the simulator (both arms, both channels, every random
+number drawn from the same seeded streams), then steps only its own arm (the run's
+``live_side``). The peer's readings come from the network: each STATE is sent into this
+side's incoming channel at its send step's scenario time, with the delay, loss and jitter the
+simulator would give it there, so that the channel holds it until its send time plus the
+scenario's delay. When the network is faster than the scenario's delay, the live run is the
+simulated run; where a packet physically arrives after the step that would have used it, it is
+counted as *late* and its step-difference logged.
+"""
+
+from __future__ import annotations
+
+import gc
+import json
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..files import json_default
+from ..scenario.runs import PreparedRun
+from ..teleop.channel import PacketChannel
+from ..teleop.engine import CHUNK, DONE, HUMAN, RUNNING, EngineRun
+from .clock import ClockOffset, Pacer
+from .handshake import master_start, new_session, slave_start
+from .link import Link, address
+from .options import ROLES, LiveOptions
+from .packet import FAULT, MASTER, OPERATOR_ROLE, SLAVE, Kind, Packet, StateWriter, encode
+
+#: How long a side that finished listens for its peer's last datagrams (ns).
+LINGER_NS = 100_000_000
+
+
+@dataclass
+class SideOutcome:
+    """How a side's run ended: ``code`` 0 done, 1 diverged, 3 peer lost, 130 interrupted;
+    ``message`` the one line saying so; ``files`` what it wrote."""
+
+    code: int
+    message: str
+    files: list[Path] = field(default_factory=list)
+
+
+def _needed_steps(channel, delays: np.ndarray, loss_u, jitter_u, dt: float) -> np.ndarray:
+    """Per send step k_s, the first receive step at which the simulator uses that reading:
+    the packet channel's arrival step; for the ideal channel the first step whose
+    t - d(t) passes (k_s - 1) dt (where it is interpolated in)."""
+    k = np.arange(delays.size)
+    if isinstance(channel, PacketChannel):
+        arrival = k * dt + delays + channel.spec.jitter * jitter_u
+        return np.ceil(arrival / dt - 1e-9).astype(np.int64)
+    queried = k * dt - delays  # non-decreasing: the channel refuses profiles going back
+    return np.maximum(np.searchsorted(queried, (k - 1) * dt + 1e-12, side="left"), k)
+
+
+class LiveSide:
+    """One side's engine run, its tables of random numbers for the whole run, and the loop."""
+
+    def __init__(self, prepared: PreparedRun, options: LiveOptions) -> None:
+        self.prepared, self.options = prepared, options
+        tele, plan = prepared.tele, prepared.plan
+        self.s = s = options.side
+        self.plan, self.n = plan, tele.nv
+        self.run = run = EngineRun(tele, plan, tele.start(**prepared.initial))
+        run.native.set(live_side=s)
+        if options.operator_port is not None:
+            run.native.set(interaction_master=HUMAN)
+        # every chunk's random numbers, delays and human forces, drawn once before the start
+        # (the loop only copies a chunk in) exactly as the simulator draws them
+        run.begin()
+        self.chunks = [_copies(run.row_buffers())]
+        for k0 in range(CHUNK, plan.steps + 1, CHUNK):
+            run.fill(k0, min(k0 + CHUNK, plan.steps + 1))
+            self.chunks.append(_copies(run.row_buffers()))
+        self._load_chunk(0)
+        self.incoming = incoming = run.channels[1 - s]
+        steps = plan.steps + 1
+
+        def whole(name: str) -> np.ndarray:
+            """The incoming channel's buffer ``name`` over the whole run (a send's values
+            at its send step, which may be in an earlier chunk than its arrival)."""
+            key = f"channel_{ROLES[1 - s]}.{name}"
+            if key not in self.chunks[0]:
+                return np.zeros(steps)
+            return np.concatenate([c[key][:CHUNK] for c in self.chunks])[:steps]
+
+        self.delay_in, self.loss_in, self.jitter_in = (
+            whole("delay"),
+            whole("loss_u"),
+            whole("jitter_u"),
+        )
+        self.needed = _needed_steps(
+            incoming, self.delay_in, self.loss_in, self.jitter_in, plan.control_dt
+        )
+
+    def _load_chunk(self, c: int) -> None:
+        for name, view in self.run.row_buffers().items():
+            view[:] = self.chunks[c][name]
+        self.run.native.set(chunk_start=c * CHUNK)
+
+    def serve(self, out: Path) -> SideOutcome:
+        """Connect, run the scenario's duration paced by the wall clock, write this side's
+        log and timing to ``out`` (ROLE.npz, ROLE.json)."""
+        o = self.options
+        master = address(o.bind if o.role == "master" else o.peer, o.master_port, "master")
+        slave = address(o.bind if o.role == "slave" else o.peer, o.slave_port, "slave")
+        own, peer = (master, slave) if o.role == "master" else (slave, master)
+        session = o.session or None
+        if o.role == "master" and session is None:
+            session = new_session()
+        link = Link(own, peer, session, f"the {o.role}")
+        operator = None
+        try:
+            if o.operator_port is not None:
+                # a haptic device's driver need not know the session: host, kind and role
+                # are what it is checked by
+                operator = Link(
+                    address(o.bind, o.operator_port, "operator"),
+                    address(o.operator_host, 1, "operator host"),
+                    None,
+                    "the operator stream",
+                    peer_host_only=True,
+                )
+            if o.role == "master":
+                epoch, offset = master_start(link, o.lead, o.start_timeout)
+            else:
+                epoch, offset = slave_start(link, o.start_timeout)
+            print(
+                f"iiobs serve: {o.role} running, session {link.session}, offset "
+                f"{offset.offset_ns * 1e-3:.1f} us",
+                file=sys.stderr,
+                flush=True,
+            )
+            return self._loop(link, operator, epoch, offset, out)
+        finally:
+            link.close()
+            if operator is not None:
+                operator.close()
+
+    def _loop(
+        self, link: Link, operator: Link | None, epoch: int, offset: ClockOffset, out: Path
+    ) -> SideOutcome:
+        o, plan, run, s = self.options, self.plan, self.run, self.s
+        lib, ptr, status = run.lib, run.native.ptr, run.status
+        steps, dt = plan.steps, plan.control_dt
+        pacer = Pacer(epoch, int(round(dt * 1e9)), o.pacing)
+        writer = StateWriter(MASTER if s == 0 else SLAVE, link.session or 0, self.n)
+        y_own = run.side_view("y", s)
+        # the peer's clock minus this side's (the offset is the master's minus the slave's)
+        traffic = _Traffic(self, offset.offset_ns if s == 1 else -offset.offset_ns, epoch)
+        hand = _Operator(run, plan.substeps, epoch, o.timeout) if operator is not None else None
+        late = np.full(steps + 1, np.nan)  # wake-up after the deadline (ns)
+        compute = np.full(steps + 1, np.nan)  # the step's work (ns)
+        timeout_ns = int(o.timeout * 1e9)
+        fault_step: int | None = None
+        safe_until = steps
+        interrupted = None
+        k = 0
+        gc.disable()  # a collection inside the loop is a missed deadline
+        try:
+            for k in range(steps + 1):
+                if k and k % CHUNK == 0:
+                    self._load_chunk(k // CHUNK)
+                now = pacer.wait(k)
+                late[k] = now - pacer.deadline(k)
+                for packet, arrival in link.receive():
+                    traffic.take(packet, arrival, k, link)
+                if hand is not None and operator is not None:
+                    hand.apply(operator, now, k)
+                if traffic.fault is None and not traffic.peer_done:
+                    if now - traffic.last_heard > timeout_ns:
+                        silent = (now - traffic.last_heard) * 1e-9
+                        traffic.fault = f"the {ROLES[1 - s]} was silent for {silent:.3f} s"
+                if traffic.fault is not None and fault_step is None:
+                    fault_step = k
+                    safe_until = min(steps, k + int(round(o.safe_duration / dt)))
+                    mode = 1 if o.on_fault == "hold" else 2
+                    run.native.set(safe_mode=mode, hold=y_own.copy())
+                if run.external[s]:
+                    run.python_step(k, (s,))
+                else:
+                    lib.run_step(ptr, k)
+                if fault_step is None:
+                    link.send(writer.write(k, time.monotonic_ns(), y_own))
+                compute[k] = time.monotonic_ns() - now
+                if status[0] != RUNNING or run.diverged_in_python is not None:
+                    break
+                if fault_step is not None and k >= safe_until:
+                    break
+        except KeyboardInterrupt:
+            interrupted = f"t = {k * dt:.4f} s"
+        finally:
+            gc.enable()
+        finished = status[0] == DONE and traffic.fault is None
+        bye = encode(
+            Kind.BYE,
+            writer.role,
+            link.session or 0,
+            0,
+            time.monotonic_ns(),
+            [k],
+            flags=0 if finished else FAULT,
+        )
+        for _ in range(3):
+            link.send(bye)
+        if traffic.fault is None:
+            traffic.linger(link, k + 1)
+        ran = k + 1
+        timing = {
+            "role": o.role,
+            "pacing": o.pacing,
+            "control_rate_hz": 1.0 / dt,
+            "steps_planned": steps + 1,
+            "steps_run": ran,
+            "clock": offset.as_dict(),
+            "session": link.session,
+            "kernel_stamps": link.kernel_stamps,
+            "drops": link.drop_counts(),
+            "send_errors": link.send_errors,
+            "packets": traffic.counts(ran if fault_step is None else fault_step),
+            "operator": None if hand is None or operator is None else hand.report(operator),
+            "fault": traffic.fault,
+            "fault_step": fault_step,
+            "safe_state": None if fault_step is None else o.on_fault,
+            "interrupted": interrupted,
+        }
+        result = run.result(ran * dt, "live", interrupted, 1)
+        out.mkdir(parents=True, exist_ok=True)
+        npz = out / f"{o.role}.npz"
+        arrays: dict[str, Any] = {
+            "t": result.t,
+            **result.series,
+            "timing_late_ns": late[:ran],
+            "timing_compute_ns": compute[:ran],
+            **traffic.arrays(),
+        }
+        np.savez(npz, **arrays)
+        doc = out / f"{o.role}.json"
+        info = {**result.info, "divergence": result.diverged}
+        document = {"timing": timing, "info": info, "options": asdict(o)}
+        doc.write_text(json.dumps(document, indent=1, default=json_default))
+        files = [npz, doc]
+        if interrupted:
+            return SideOutcome(130, f"the {o.role} was interrupted at {interrupted}", files)
+        if fault_step is not None:
+            action = (
+                "held its position with damping" if o.on_fault == "hold" else "applied zero torque"
+            )
+            return SideOutcome(
+                3,
+                f"{traffic.fault} (t = {fault_step * dt:.3f} s): the {o.role} {action} for "
+                f"{(safe_until - fault_step) * dt:.2f} s and wrote {npz}",
+                files,
+            )
+        if result.diverged:
+            return SideOutcome(1, f"the {o.role} diverged: {result.diverged}", files)
+        return SideOutcome(0, f"the {o.role} ran {ran} steps; wrote {npz}", files)
+
+
+class _Traffic:
+    """The peer's datagrams as they come: each STATE into the incoming channel (at its send
+    step's time, delay and random numbers), what is heard when, and the packet counts."""
+
+    def __init__(self, side: LiveSide, peer_minus_own: float, epoch: int) -> None:
+        self.side, self.peer_minus_own = side, peer_minus_own
+        steps = side.plan.steps + 1
+        self.peer = SLAVE if side.s == 0 else MASTER
+        self.seen = np.zeros(steps, bool)
+        self.latency = np.full(steps, np.nan)  # one-way, ns
+        self.arrived = np.full(steps, -1, np.int64)  # the step that took it
+        self.newest = -1
+        self.reordered = self.reordered_dropped = 0
+        self.last_heard = epoch
+        self.peer_done = False
+        self.fault: str | None = None
+        self._y = np.empty(side.n)
+        self._ptr = self._y.ctypes.data
+        self._channel = side.incoming.native.ptr
+        self._ideal = not isinstance(side.incoming, PacketChannel)
+        self._dt = side.plan.control_dt
+
+    def take(self, packet: Packet, arrival: int, k: int, link: Link) -> None:
+        if packet.role != self.peer:
+            link.drops["unexpected"] += 1
+        elif packet.kind == Kind.STATE:
+            self._state(packet, arrival, k, link)
+        elif packet.kind == Kind.BYE:
+            self.last_heard = arrival
+            last = int(packet.payload[0]) if packet.payload.size == 1 else -1
+            if packet.flags & FAULT or last < self.side.plan.steps:
+                if self.fault is None:
+                    self.fault = f"the {ROLES[1 - self.side.s]} stopped at its step {last}"
+            else:
+                self.peer_done = True
+        elif packet.kind not in (Kind.READY, Kind.PING, Kind.PONG, Kind.START):
+            link.drops["unexpected"] += 1  # (the start-up's repeats, still in flight, are not)
+
+    def _state(self, packet: Packet, arrival: int, k: int, link: Link) -> None:
+        seq, side = packet.seq, self.side
+        if packet.payload.size != side.n:
+            link.drops["malformed"] += 1
+            return
+        if not 0 <= seq < self.seen.size:
+            link.drops["out_of_range"] += 1
+            return
+        if self.seen[seq]:
+            link.drops["duplicate"] += 1
+            return
+        self._record(packet, arrival, k)
+        self.last_heard = arrival
+        if seq < self.newest:
+            self.reordered += 1
+            if self._ideal:  # the ideal channel takes samples in time order only
+                self.reordered_dropped += 1
+                return
+        self.newest = max(self.newest, seq)
+        self._y[:] = packet.payload
+        side.run.lib.channel_send(
+            self._channel,
+            seq * self._dt,
+            self._ptr,
+            side.delay_in[seq],
+            side.loss_in[seq],
+            side.jitter_in[seq],
+        )
+
+    def linger(self, link: Link, k: int) -> None:
+        """The peer's last datagrams, sent as this loop ended: received, not counted lost."""
+        until = time.monotonic_ns() + LINGER_NS
+        while not self.peer_done and time.monotonic_ns() < until:
+            for packet, arrival in link.receive(timeout=0.005):
+                if packet.kind == Kind.BYE:
+                    self.peer_done = True
+                elif packet.kind == Kind.STATE and packet.role == self.peer:
+                    if 0 <= packet.seq < self.seen.size and not self.seen[packet.seq]:
+                        self._record(packet, arrival, k)
+
+    def _record(self, packet: Packet, arrival: int, k: int) -> None:
+        """A STATE first heard at step k: its one-way latency on this side's clock."""
+        seq = packet.seq
+        self.seen[seq] = True
+        self.latency[seq] = arrival - (packet.sent_ns - self.peer_minus_own)
+        self.arrived[seq] = k
+
+    def counts(self, expected: int) -> dict:
+        """Received, lost (of the ``expected`` first steps), reordered, late: arrived after
+        the step at which the simulation uses them."""
+        seen = self.seen
+        late = self.arrived[seen] > self.side.needed[seen]
+        return {
+            "received": int(seen.sum()),
+            "lost": int(max(expected - seen[:expected].sum(), 0)),
+            "reordered": self.reordered,
+            "reordered_dropped": self.reordered_dropped,
+            "late": int(np.count_nonzero(late)),
+        }
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {
+            "packet_latency_ns": self.latency,
+            "packet_arrived_step": self.arrived,
+            "packet_lateness_steps": np.where(self.seen, self.arrived - self.side.needed, 0),
+        }
+
+
+class _Operator:
+    """The master's human force from an operator stream: the newest OPERATOR datagram's
+    force, written into the engine's human table for the step; zero while the stream is
+    silent longer than the timeout (a disconnected device pushes nothing)."""
+
+    def __init__(self, run: EngineRun, substeps: int, epoch: int, timeout: float) -> None:
+        self.table = run.native.view("human_master")
+        self.per_row = int(substeps) * 9
+        self.force = np.zeros(3)
+        self.heard = epoch
+        self.timeout_ns = int(timeout * 1e9)
+        self.packets = 0
+
+    def apply(self, link: Link, now: int, k: int) -> None:
+        for packet, arrival in link.receive():
+            if (
+                packet.kind != Kind.OPERATOR
+                or packet.role != OPERATOR_ROLE
+                or packet.payload.size != 3
+            ):
+                link.drops["unexpected"] += 1
+                continue
+            self.force[:] = packet.payload
+            self.heard = arrival
+            self.packets += 1
+        if now - self.heard > self.timeout_ns:
+            self.force[:] = 0.0
+        row = k % CHUNK
+        self.table[row * self.per_row : (row + 1) * self.per_row] = np.tile(
+            self.force, self.per_row // 3
+        )
+
+    def report(self, link: Link) -> dict:
+        return {"packets": self.packets, "drops": link.drop_counts()}
+
+
+def _copies(views: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    return {name: view.copy() for name, view in views.items()}
+
+
+def serve(prepared: PreparedRun, options: LiveOptions, out: str | Path) -> SideOutcome:
+    """Run one side of ``prepared`` live (see the module docstring)."""
+    return LiveSide(prepared, options).serve(Path(out))

@@ -1,0 +1,327 @@
+"""Live teleoperation: the datagram format, the clock offset, the socket's filtering, and
+short live runs on loopback (two processes): completion, equality with the simulation when the
+network is faster than the scenario's delay, a killed peer, garbage on the ports."""
+
+from __future__ import annotations
+
+import json
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from iiobs.cli import main
+from iiobs.errors import ConfigError
+from iiobs.live import Kind, PacketError, StateWriter, decode, encode, offset_from
+from iiobs.live.clock import Pacer
+from iiobs.live.link import Link
+from iiobs.live.packet import HEADER, MAGIC, OPERATOR_ROLE, SLAVE
+from iiobs.live.session import free_ports
+from iiobs.scenario import SCENARIO_DIR
+
+
+def test_every_kind_round_trips():
+    rng = np.random.default_rng(0)
+    for kind in Kind:
+        payload = rng.normal(size=int(kind) % 4)
+        data = encode(kind, SLAVE, 0xDEADBEEF12345678, 4321, -5, payload, flags=1)
+        assert len(data) == HEADER.size + 8 * payload.size
+        p = decode(data, 0xDEADBEEF12345678)
+        assert (p.kind, p.role, p.session, p.seq, p.sent_ns, p.flags) == (
+            kind,
+            SLAVE,
+            0xDEADBEEF12345678,
+            4321,
+            -5,
+            1,
+        )
+        np.testing.assert_array_equal(p.payload, payload)
+
+
+def test_the_state_writer_rewrites_one_datagram():
+    writer = StateWriter(SLAVE, 99, 7)
+    y = np.linspace(-1, 1, 7)
+    first = bytes(writer.write(10, 123, y))
+    second = decode(bytes(writer.write(11, 456, 2 * y)), 99)
+    assert len(first) == 36 + 7 * 8 == 92  # the documented size of a 7-DOF STATE
+    assert decode(first, 99).seq == 10 and (second.seq, second.sent_ns) == (11, 456)
+    np.testing.assert_array_equal(second.payload, 2 * y)
+
+
+@pytest.mark.parametrize(
+    "data, reason",
+    [
+        (b"IIOB", "malformed"),
+        (b"XXXX" + bytes(32), "malformed"),
+        (encode(Kind.STATE, 0, 1, 0, 0, [1.0])[:-1], "malformed"),
+        (MAGIC + bytes([9]) + encode(Kind.STATE, 0, 1, 0, 0, [1.0])[5:], "version"),
+        (encode(Kind.STATE, 0, 2, 0, 0, [1.0]), "foreign"),
+        (
+            encode(Kind.STATE, 0, 1, 0, 0, [1.0])[:5]
+            + bytes([200])
+            + encode(Kind.STATE, 0, 1, 0, 0, [1.0])[6:],
+            "malformed",
+        ),
+    ],
+)
+def test_what_is_not_ours_is_refused_with_its_reason(data, reason):
+    with pytest.raises(PacketError) as info:
+        decode(data, session=1)
+    assert info.value.reason == reason
+
+
+def test_the_offset_comes_from_the_shortest_round_trip():
+    rng = np.random.default_rng(1)
+    true_offset = 123_456_789  # master minus slave, ns
+    exchanges = []
+    for _ in range(32):
+        t1 = int(rng.integers(0, 10**9))
+        up, down, turn = (int(x) for x in rng.integers(5_000, 400_000, 3))
+        t2 = t1 + up + true_offset
+        t3 = t2 + turn
+        t4 = t3 - true_offset + down
+        exchanges.append((t1, t2, t3, t4))
+    est = offset_from(exchanges)
+    best = min(exchanges, key=lambda e: (e[3] - e[0]) - (e[2] - e[1]))
+    assert est.round_trip_ns == (best[3] - best[0]) - (best[2] - best[1])
+    assert abs(est.offset_ns - true_offset) <= est.round_trip_ns / 2
+    with pytest.raises(ConfigError):
+        offset_from([])
+
+
+def test_a_pacer_waits_for_absolute_deadlines():
+    pacer = Pacer(time.monotonic_ns(), 2_000_000, "hybrid")
+    for k in (1, 2, 5):
+        assert pacer.wait(k) >= pacer.deadline(k)
+    with pytest.raises(ConfigError, match="pacing"):
+        Pacer(0, 1, "yield")
+
+
+def test_the_link_takes_only_its_peer_and_session():
+    a_port, b_port, c_port = free_ports(3)
+    link = Link(("127.0.0.1", a_port), ("127.0.0.1", b_port), 5, "test")
+    peer = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    peer.bind(("127.0.0.1", b_port))
+    stranger = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    stranger.bind(("127.0.0.1", c_port))
+    good = encode(Kind.STATE, SLAVE, 5, 3, 0, [0.5, 0.25])
+    try:
+        for data in (b"", b"garbage", good[:20], encode(Kind.STATE, SLAVE, 6, 3, 0, [0.5]), good):
+            peer.sendto(data, ("127.0.0.1", a_port))
+        stranger.sendto(good, ("127.0.0.1", a_port))
+        time.sleep(0.05)
+        got = list(link.receive(timeout=0.5))
+    finally:
+        peer.close(), stranger.close(), link.close()
+    assert [p.seq for p, _ in got] == [3]
+    drops = link.drop_counts()
+    assert (drops["malformed"], drops["foreign"], drops["sender"]) == (3, 1, 1)
+    with pytest.raises(ConfigError, match="cannot bind"):
+        taken = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        taken.bind(("127.0.0.1", 0))
+        try:
+            Link(taken.getsockname(), None, 1, "the master")
+        finally:
+            taken.close()
+
+
+def _constant_delay_scenario(tmp_path: Path, delay: float) -> Path:
+    text = (SCENARIO_DIR / "paper.toml").read_text()
+    head = text[: text.index("[delay.master]")]
+    tail = text[text.index("# F_hy") :]
+    path = tmp_path / "constant.toml"
+    path.write_text(
+        head
+        + f'[delay.master]\nkind = "constant"\ndelay = {delay}\n\n'
+        + f'[delay.slave]\nkind = "constant"\ndelay = {delay}\n\n'
+        + tail
+    )
+    return path
+
+
+def test_a_live_run_completes_with_both_logs_and_its_report(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["live", "--duration", "2", "--feedback", "observer", "--out", str(out)]) == 0
+    report = json.loads((out / "timing.json").read_text())["runs"]["observer"]
+    for role in ("master", "slave"):
+        side = report["sides"][role]
+        assert side["steps_run"] == 2001 and side["fault"] is None
+        assert side["packets"]["received"] == 2001 and side["packets"]["lost"] == 0
+        assert side["one_way_latency_us"]["n"] == 2001
+        assert (out / "live" / "observer" / f"{role}.npz").is_file()
+    metrics = json.loads((out / "metrics.json").read_text())["observer"]
+    assert metrics["stable"] and metrics["simulated_s"] == pytest.approx(2.0)
+    with np.load(out / "observer.npz") as log:
+        for name in ("q_master", "q_slave", "xh_master", "xh_slave", "delay_master", "V1"):
+            assert np.all(np.isfinite(log[name])), name
+    # the paper's delays reach 0, where the simulation's zero latency cannot be matched; the
+    # trajectories still agree to a fraction of the synchronisation error
+    cmp = report["versus_simulated"]
+    assert cmp["q_rms_difference_rad"] < 1e-3 * cmp["sync_error_max"]["simulated"] * 100
+    assert "deadline misses" in (out / "timing.md").read_text()
+
+
+@pytest.mark.parametrize("realism", [None, "typical"])
+def test_the_live_run_is_the_simulated_run_when_the_network_is_faster(tmp_path, realism):
+    """Ideal channels, and the packet channels' losses, bursts and jitter with sensor noise:
+    every random number is the simulator's, so 20 ms of delay leave nothing to differ."""
+    scenario = _constant_delay_scenario(tmp_path, 0.02)
+    out = tmp_path / "out"
+    feedback = "state" if realism is None else "observer"
+    args = ["live", "--scenario", str(scenario), "--duration", "1.5", "--feedback", feedback]
+    if realism:
+        args += ["--realism", realism]
+    assert main([*args, "--out", str(out)]) == 0
+    report = json.loads((out / "timing.json").read_text())["runs"][feedback]
+    late = [report["sides"][r]["packets"]["late"] for r in ("master", "slave")]
+    assert late == [0, 0], "a loopback datagram took 20 ms"
+    assert report["versus_simulated"]["q_rms_difference_rad"] == 0.0
+
+
+def _serve(role: str, ports, out: Path, *extra: str) -> subprocess.Popen:
+    return subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "iiobs.cli",
+            "serve",
+            role,
+            "--session",
+            "77",
+            "--master-port",
+            str(ports[0]),
+            "--slave-port",
+            str(ports[1]),
+            "--out",
+            str(out),
+            "--start-timeout",
+            "60",
+            *extra,
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def _running(proc: subprocess.Popen) -> None:
+    """Block until a serve process says its loop runs."""
+    assert proc.stderr is not None
+    line = proc.stderr.readline()
+    assert "running" in line, line
+
+
+def test_a_killed_slave_stops_the_master_safely_with_its_log(tmp_path):
+    ports = free_ports(2)
+    master = _serve(
+        "master", ports, tmp_path, "--duration", "20", "--timeout", "0.2", "--safe-duration", "0.5"
+    )
+    slave = _serve("slave", ports, tmp_path / "s", "--duration", "20")
+    try:
+        _running(master)
+        _running(slave)
+        time.sleep(1.0)
+        slave.kill()
+        killed = time.monotonic()
+        _, err = master.communicate(timeout=30)
+        took = time.monotonic() - killed
+    finally:
+        for p in (master, slave):
+            if p.poll() is None:
+                p.kill()
+    assert master.returncode == 3
+    assert err.strip().splitlines()[-1].startswith("iiobs: the slave was silent for 0.2")
+    assert took < 0.2 + 0.5 + 5.0  # timeout, safe state, writing the log
+    doc = json.loads((tmp_path / "master.json").read_text())["timing"]
+    assert doc["safe_state"] == "hold"
+    with np.load(tmp_path / "master.npz") as log:
+        t, q = log["t"], log["q_master"]
+        steps = doc["fault_step"]
+        assert t.size == steps + 501  # the safe state's 0.5 s logged after the fault
+        assert np.all(np.isfinite(q))
+        # held where it was, against the human's push (at most 5 N on P = 100 N m/rad)
+        assert np.abs(q[steps:] - q[steps]).max() < 0.1
+
+
+def test_garbage_and_strangers_are_counted_and_ignored(tmp_path):
+    ports = free_ports(2)
+    procs = [
+        _serve(role, ports, tmp_path / role, "--duration", "1.5") for role in ("master", "slave")
+    ]
+    stop = threading.Event()
+
+    def spray() -> None:
+        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        rng = np.random.default_rng(3)
+        while not stop.is_set():
+            for port in ports:
+                s.sendto(rng.bytes(int(rng.integers(0, 200))), ("127.0.0.1", port))
+                s.sendto(encode(Kind.STATE, SLAVE, 77, 5, 0, [9.0, 9.0]), ("127.0.0.1", port))
+            time.sleep(0.002)
+        s.close()
+
+    try:
+        for p in procs:
+            _running(p)
+        thread = threading.Thread(target=spray)
+        thread.start()
+        codes = [p.wait(timeout=60) for p in procs]
+    finally:
+        stop.set()
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+    assert codes == [0, 0]
+    for role in ("master", "slave"):
+        timing = json.loads((tmp_path / role / f"{role}.json").read_text())["timing"]
+        assert timing["drops"]["sender"] > 100
+        assert timing["packets"]["received"] == 1501
+
+
+def test_an_external_operator_drives_the_master(tmp_path):
+    ports = free_ports(3)
+    procs = [
+        _serve("master", ports, tmp_path, "--duration", "1.0", "--operator-port", str(ports[2])),
+        _serve("slave", ports, tmp_path / "s", "--duration", "1.0"),
+    ]
+    stop = threading.Event()
+
+    def push() -> None:
+        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        while not stop.is_set():
+            s.sendto(
+                encode(Kind.OPERATOR, OPERATOR_ROLE, 0, 0, time.monotonic_ns(), [0.0, 3.0, 0.0]),
+                ("127.0.0.1", ports[2]),
+            )
+            s.sendto(b"junk", ("127.0.0.1", ports[2]))
+            time.sleep(0.001)
+        s.close()
+
+    thread = threading.Thread(target=push)
+    thread.start()
+    try:
+        codes = [p.wait(timeout=60) for p in procs]
+    finally:
+        stop.set()
+        thread.join()
+    assert codes == [0, 0]
+    with np.load(tmp_path / "master.npz") as log:
+        force = log["force_human"]
+    assert np.allclose(force[-200:], [0.0, 3.0, 0.0])  # not the scenario's 1 + 4 sin(...)
+    timing = json.loads((tmp_path / "master.json").read_text())["timing"]
+    assert timing["operator"]["packets"] > 100
+    assert timing["operator"]["drops"]["malformed"] > 100
+
+
+def test_bad_live_options_are_one_line(capsys):
+    assert main(["serve", "master", "--timeout", "0", "--out", "/tmp/unused-live"]) == 2
+    assert "timeout must be > 0" in capsys.readouterr().err
+    assert main(["serve", "slave", "--operator-port", "5000"]) == 2
+    assert "operator" in capsys.readouterr().err
+    assert main(["serve", "master", "--master-port", "70000"]) == 2
+    assert "master port 70000 is not in 1..65535" in capsys.readouterr().err
