@@ -207,6 +207,12 @@ def test_identify_recovers_a_simulated_arm_to_the_noise_floor(tmp_path, capsys):
         "observer_dob",
         "finite_difference",
     }
+    # tune on the log with the same drive tunes as estimate does (the drive's friction told)
+    drive = ["--robot", str(out), "--drive", str(out.with_suffix(".drive.json"))]
+    tune = ["tune", "--log", str(npz), *drive, "--estimators", "observer_dob", "finite_difference"]
+    assert main([*tune, "--train-until", "12", "--out", str(tmp_path / "t")]) == 0
+    tuned_by_tune = json.loads((tmp_path / "t" / "tuned.json").read_text())["knobs"]
+    assert tuned_by_tune == tuned["knobs"]
     plain = ["estimate", str(npz), "--robot", "planar_2dof", "--estimators", "observer_dob"]
     assert main([*plain, "--out", str(tmp_path / "e0")]) == 0
     before = json.loads((tmp_path / "e0" / "verdict.json").read_text())["residual_torque"]

@@ -47,7 +47,8 @@ def robot_options(p: argparse.ArgumentParser, lock_help: str = "joints to lock")
         "--drive",
         metavar="FILE",
         help="a drive file of 'iiobs identify': its rotor inertia is added to M's diagonal and "
-        "its friction is the arm's (the plant's in a run, the model-based estimators' in estimate)",
+        "its friction is the arm's (the plant's in a run, the model-based estimators' in estimate "
+        "and tune)",
     )
     p.add_argument(
         "--frame", help="the frame the human and the wall act at (default: the chain's last)"
@@ -153,6 +154,17 @@ def log_setup(args: argparse.Namespace):
     # the observer's own defaults (the paper's Section V constants) for everything but bounds
     observer = {"bounds": cached_bounds(robot, margin=args.margin, progress=True)}
     return log, robot, traj, n_stale, refs, observer
+
+
+def drive_terms(args: argparse.Namespace, robot) -> tuple:
+    """The friction and torque offset of --drive (None, None without one), which the
+    model-based estimators are told of on a log."""
+    if not args.drive:
+        return None, None
+    from ..model.drive import load_drive
+
+    drive = load_drive(args.drive, robot.nv)
+    return drive.friction, drive.offset
 
 
 def log_summary(log, robot, traj, n_stale, args, refs) -> str:

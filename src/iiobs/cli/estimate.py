@@ -10,6 +10,7 @@ from ..errors import LogError
 from ..paths import output_folder
 from .common import (
     checked_knobs,
+    drive_terms,
     estimators_option,
     knobs_text,
     log_options,
@@ -35,17 +36,13 @@ def add_parser(sub) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ..files import json_default
-    from ..model.drive import load_drive
     from ..scenario.knobs import tuned_document
     from ..studies.estimate import evaluate, tune_knobs, verdict, write_report
 
     out = output_folder(args.out)
     require_positive("--settle", args.settle, "seconds")
     log, robot, traj, n_stale, refs, observer = log_setup(args)
-    friction = offset = None
-    if args.drive:
-        drive = load_drive(args.drive, robot.nv)
-        friction, offset = drive.friction, drive.offset
+    friction, offset = drive_terms(args, robot)
     names = [n for n in args.estimators if n != "state"]
     start = traj.t[0] + args.settle
     knobs: dict = {}

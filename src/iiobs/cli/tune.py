@@ -8,6 +8,7 @@ from pathlib import Path
 from ..paths import output_folder
 from .common import (
     budget_option,
+    drive_terms,
     estimators_option,
     knobs_text,
     log_options,
@@ -80,8 +81,16 @@ def tune_log(args: argparse.Namespace, out: Path, names) -> int:
     train_until = args.train_until
     if train_until is None:
         train_until = float(traj.t[0] + 0.7 * (traj.t[-1] - traj.t[0]))
+    friction, offset = drive_terms(args, robot)
     rows, doc = tune_on_log(
-        traj, robot, [n for n in names if n != "state"], train_until, observer, refs
+        traj,
+        robot,
+        [n for n in names if n != "state"],
+        train_until,
+        observer,
+        refs,
+        friction,
+        offset,
     )
     lines = [
         log_summary(log, robot, traj, n_stale, args, refs) + f" Tuned on t < "

@@ -16,6 +16,7 @@ from ..errors import LogError
 from ..estimators import KINDS
 from ..estimators.tuning import Tuned, search
 from ..logs.trajectory import Trajectory
+from ..model.friction import FrictionModel
 from ..scenario import Scenario, prepare_run, resolve, run_prepared, tuned_document
 from .estimate import evaluate, tune_knobs
 
@@ -113,17 +114,28 @@ def tune_on_log(
     train_until: float,
     observer: dict,
     refs: dict[str, np.ndarray],
+    friction: FrictionModel | None = None,
+    offset: np.ndarray | None = None,
     settle: float = 0.5,
 ) -> tuple[list[dict], dict]:
     """Tune each of ``names`` on the log's t < train_until, then run it causally over the whole
-    log and score it on t >= train_until against each of ``refs`` (name -> N x nv). Returns
-    (one row per estimator and reference, the tuned-settings document)."""
+    log and score it on t >= train_until against each of ``refs`` (name -> N x nv), the
+    model-based ones told of ``friction`` and the torque sensor's ``offset``. Returns (one row
+    per estimator and reference, the tuned-settings document)."""
     test = traj.t >= max(train_until, traj.t[0] + settle)
     if not test.any():
         raise LogError(f"{traj.source}: no samples after --train-until {train_until} s")
-    tuned = tune_knobs(traj, robot, names, observer, train_until, settle=settle)
+    tuned = tune_knobs(traj, robot, names, observer, train_until, friction, offset, settle=settle)
     rows, _ = evaluate(
-        traj, robot, names, {n: t.knobs for n, t in tuned.items()}, observer, refs, test
+        traj,
+        robot,
+        names,
+        {n: t.knobs for n, t in tuned.items()},
+        observer,
+        refs,
+        test,
+        friction,
+        offset,
     )
     for row in rows:
         row["train_rms"] = tuned[row["estimator"]].rms if row["estimator"] in tuned else None
