@@ -1,13 +1,14 @@
 """Live teleoperation on this machine, timed: ``python benchmarks/live.py [--duration S]``.
 
 Runs ``iiobs live`` (master and slave as two processes over loopback UDP) and prints, then
-writes into the "Live teleoperation" section of benchmarks/RESULTS.md, four tables:
+writes into the "Live teleoperation" section of benchmarks/RESULTS.md, five tables:
 
 1. the three pacings (hybrid, sleep, spin) on the paper's scenario with the observer;
 2. the paper's scenario for its full 40 s, state feedback and the observer, against the
    simulated run of the same scenario;
 3. a 7-DOF pair (two Pandas, their shipped scenario) at 1 kHz, the same way;
-4. the paper's scenario under CPU load: 1, 2 and 4 busy processes on the 2 cores, bounded by
+4. the live view's cost (``--view``: a MeshCat server and 30 frames a second), paper and Panda;
+5. the paper's scenario under CPU load: 1, 2 and 4 busy processes on the 2 cores, bounded by
    the run's duration.
 """
 
@@ -110,6 +111,30 @@ def main() -> int:
             for role, side in entry["sides"].items():
                 cells = _side_cells(side) + (_versus(entry) if role == "master" else ["", "", ""])
                 lines.append(f"| {fb} | {role} | " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        f"### With the live view (--view), observer, {args.short:g} s",
+        "",
+        f"| pair | side | {SIDE_HEAD} | frames shown |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for source in (None, "panda"):
+        extra = [source] if source else []
+        out = tmp / f"view_{source or 'paper'}"
+        runs = live(
+            out,
+            *extra,
+            "--duration",
+            str(args.short),
+            "--feedback",
+            "observer",
+            "--view",
+            "--no-compare",
+        )
+        frames = json.loads((out / "timing.json").read_text())["view"]["frames"]
+        for role, side in runs["observer"]["sides"].items():
+            cells = _side_cells(side) + [str(frames) if role == "master" else ""]
+            lines.append(f"| {source or 'paper'} | {role} | " + " | ".join(cells) + " |")
     lines += [
         "",
         f"### Under CPU load (the paper's scenario, observer, {args.short:g} s)",

@@ -166,6 +166,15 @@ def test_a_live_run_completes_with_both_logs_and_its_report(tmp_path, capsys):
     assert "deadline misses" in (out / "timing.md").read_text()
 
 
+def test_a_live_view_shows_both_arms_while_it_runs(tmp_path, capsys):
+    out = tmp_path / "out"
+    args = ["live", "--duration", "1.5", "--feedback", "state", "--view", "--no-compare"]
+    assert main([*args, "--out", str(out)]) == 0
+    view = json.loads((out / "timing.json").read_text())["view"]
+    assert view["url"].startswith("http://127.0.0.1:") and view["frames"] >= 10
+    assert "live view: http://127.0.0.1:" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize("realism", [None, "typical"])
 def test_the_live_run_is_the_simulated_run_when_the_network_is_faster(tmp_path, realism):
     """Ideal channels, and the packet channels' losses, bursts and jitter with sensor noise:

@@ -73,6 +73,13 @@ def add_parser(sub) -> None:
     p.add_argument("--peer", default="127.0.0.1", help="the other side's address")
     p.add_argument("--master-port", type=int, default=PORTS[0])
     p.add_argument("--slave-port", type=int, default=PORTS[1])
+    p.add_argument(
+        "--monitor",
+        type=int,
+        metavar="PORT",
+        help="also send a copy of this side's positions to this loopback UDP port, 50 times a "
+        "second (a live view's input)",
+    )
     p.add_argument("--out", default="out/live", help="output folder (default: out/live/)")
     p.set_defaults(func=serve)
     p = sub.add_parser(
@@ -86,14 +93,20 @@ def add_parser(sub) -> None:
         action="store_true",
         help="skip the simulated run of the same scenario the report compares with",
     )
+    p.add_argument(
+        "--view",
+        action="store_true",
+        help="watch the arms move while it runs: a MeshCat server on localhost (its URL is "
+        "printed; open it in a browser)",
+    )
     replay_option(p)
     p.add_argument("--out", default="out", help="output folder (default: out/)")
     p.set_defaults(func=live)
 
 
 def _options(args: argparse.Namespace, role: str, **network):
-    """The side's options from the command line; ``network``: bind, peer, ports and session
-    (serve's own options; live chooses them)."""
+    """The side's options from the command line; ``network``: bind, peer, ports, session
+    and monitor (serve's own options; live chooses them)."""
     from ..live.options import LiveOptions
 
     return LiveOptions(
@@ -114,6 +127,7 @@ def serve(args: argparse.Namespace) -> int:
     network = {
         k: getattr(args, k) for k in ("bind", "peer", "master_port", "slave_port", "session")
     }
+    network["monitor_port"] = args.monitor
     options = _options(args, args.role, **network)  # checked before the scenario's set-up
     from ..live.side import serve as serve_side
     from ..scenario import prepare_run, resolve
@@ -146,18 +160,98 @@ def live(args: argparse.Namespace) -> int:
     scenario = chosen_scenario(args)
     _options(args, "master")  # checked before the scenario's set-up
     out = output_folder(args.out)
-    import numpy as np
-
-    from ..live.report import comparison, markdown
-    from ..live.session import run_live
-    from ..scenario import prepare_run, resolve, scenario_data, simulate
+    from ..scenario import resolve, scenario_data
 
     setup = resolve(scenario, progress=True)
     folder = out / "live"
     folder.mkdir(parents=True, exist_ok=True)
     scenario_file = folder / "scenario.json"
     scenario_file.write_text(json.dumps(scenario_data(setup.scenario), indent=1))
-    passed = _passed_on(args)
+    view = None
+    if args.view:
+        from ..live.session import free_ports
+        from ..live.view import LiveView
+
+        view = LiveView(setup, free_ports(1)[0])
+        print(f"live view: {view.url} (open it in a browser)", file=sys.stderr, flush=True)
+    try:
+        lives = _run_all(args, setup, scenario_file, folder, _passed_on(args), view)
+    finally:
+        shown = view.close() if view is not None else None
+    report = _report(args, setup, lives, shown)
+    runs = {fb: lr.result for fb, lr in lives.items() if lr.result is not None}
+    if runs:
+        write_outputs(out, setup, runs, args.replay, extra={"live": report})
+    from ..live.report import markdown
+
+    (out / "timing.json").write_text(json.dumps(report, indent=1, default=json_default))
+    title = f"# Live run: {setup.scenario.name}, {setup.master.name} / {setup.slave.name}"
+    (out / "timing.md").write_text("\n".join([title, "", *markdown(report)]) + "\n")
+    _print_summary(report)
+    print(f"wrote {out}/timing.json and timing.md")
+    for fb, lr in lives.items():
+        for role, code in lr.codes.items():
+            if code != 0:
+                message = lr.messages[role].removeprefix("iiobs: ")
+                print(f"iiobs: live [{fb}] {role}: {message}", file=sys.stderr)
+                return code
+    return 0
+
+
+def _report(args: argparse.Namespace, setup, lives: dict, shown: dict | None) -> dict:
+    """The timing report: each side's, and (unless --no-compare) the live run against the
+    simulated run of the same scenario."""
+    import numpy as np
+
+    from ..live.report import comparison
+    from ..scenario import simulate
+
+    report: dict = {"runs": {}, "view": shown}
+    for fb, lr in lives.items():
+        entry = {"sides": lr.sides, "exit_codes": lr.codes, "messages": lr.messages}
+        if lr.result is not None and not args.no_compare:
+            sim = simulate(setup, fb, duration=args.duration)
+            n = min(sim.t.size, lr.result.t.size)
+            q = np.hstack(
+                [lr.result[f"q_{role}"][:n] - sim[f"q_{role}"][:n] for role in ("master", "slave")]
+            )
+            entry["versus_simulated"] = comparison(
+                lr.result.metrics, sim.metrics, float(np.sqrt(np.mean(q**2)))
+            )
+        report["runs"][fb] = entry
+    return report
+
+
+def _print_summary(report: dict) -> None:
+    for fb, entry in report["runs"].items():
+        for role, side in entry["sides"].items():
+            print(
+                f"{fb:>9} {role:>6}: rate {side['achieved_rate_hz']:.2f} Hz, step p99 "
+                f"{side['step_us'].get('p99', float('nan')):.0f} us, deadline misses "
+                f"{side['deadline_misses']}, latency p99 "
+                f"{side['one_way_latency_us'].get('p99', float('nan')):.0f} us, late packets "
+                f"{side['packets']['late']}"
+            )
+        cmp = entry.get("versus_simulated")
+        if cmp:
+            print(
+                f"{fb:>9} vs simulated: sync_error_max {cmp['sync_error_max']['live']:.4f} / "
+                f"{cmp['sync_error_max']['simulated']:.4f} rad, contact "
+                f"{cmp['contact_time']['live']} / {cmp['contact_time']['simulated']} s, q RMS "
+                f"difference {cmp['q_rms_difference_rad']:.2e} rad"
+            )
+    view = report.get("view")
+    if view:
+        print(f"live view: {view['frames']} frames shown at {view['url']}")
+        if view["failed"]:
+            print(f"iiobs: warning: the live view stopped: {view['failed']}", file=sys.stderr)
+
+
+def _run_all(args, setup, scenario_file, folder, passed, view) -> dict:
+    """Each feedback's live run, in turn."""
+    from ..live.session import run_live
+    from ..scenario import prepare_run
+
     lives = {}
     for fb in feedbacks_of(args):
         prepared = prepare_run(setup, fb, args.duration)
@@ -181,59 +275,6 @@ def live(args: argparse.Namespace) -> int:
             passed,
             master_extra=master_extra,
             start_timeout=args.start_timeout,
+            view=view,
         )
-    report: dict = {"runs": {}}
-    for fb, lr in lives.items():
-        entry = {"sides": lr.sides, "exit_codes": lr.codes, "messages": lr.messages}
-        if lr.result is not None and not args.no_compare:
-            sim = simulate(setup, fb, duration=args.duration)
-            n = min(sim.t.size, lr.result.t.size)
-            q = np.hstack(
-                [
-                    lr.result["q_master"][:n] - sim["q_master"][:n],
-                    lr.result["q_slave"][:n] - sim["q_slave"][:n],
-                ]
-            )
-            entry["versus_simulated"] = comparison(
-                lr.result.metrics, sim.metrics, float(np.sqrt(np.mean(q**2)))
-            )
-        report["runs"][fb] = entry
-    runs = {fb: lr.result for fb, lr in lives.items() if lr.result is not None}
-    if runs:
-        write_outputs(out, setup, runs, args.replay, extra={"live": report})
-    (out / "timing.json").write_text(json.dumps(report, indent=1, default=json_default))
-    lines = [
-        f"# Live run: {setup.scenario.name}, {setup.master.name} / {setup.slave.name}",
-        "",
-        *markdown(report),
-    ]
-    (out / "timing.md").write_text("\n".join(lines) + "\n")
-    for fb, entry in report["runs"].items():
-        for role, side in entry["sides"].items():
-            print(
-                f"{fb:>9} {role:>6}: rate {side['achieved_rate_hz']:.2f} Hz, step p99 "
-                f"{side['step_us'].get('p99', float('nan')):.0f} us, deadline misses "
-                f"{side['deadline_misses']}, latency p99 "
-                f"{side['one_way_latency_us'].get('p99', float('nan')):.0f} us, late packets "
-                f"{side['packets']['late']}"
-            )
-        cmp = entry.get("versus_simulated")
-        if cmp:
-            print(
-                f"{fb:>9} vs simulated: sync_error_max {cmp['sync_error_max']['live']:.4f} / "
-                f"{cmp['sync_error_max']['simulated']:.4f} rad, contact "
-                f"{cmp['contact_time']['live']} / {cmp['contact_time']['simulated']} s, q RMS "
-                f"difference {cmp['q_rms_difference_rad']:.2e} rad"
-            )
-    print(f"wrote {out}/timing.json and timing.md")
-    failed = {
-        (fb, role): (code, lives[fb].messages[role])
-        for fb in lives
-        for role, code in lives[fb].codes.items()
-        if code != 0
-    }
-    if failed:
-        (fb, role), (code, message) = next(iter(failed.items()))
-        print(f"iiobs: live [{fb}] {role}: {message.removeprefix('iiobs: ')}", file=sys.stderr)
-        return code
-    return 0
+    return lives

@@ -2,7 +2,8 @@
 exchanging versioned UDP datagrams (:mod:`.packet`) through a socket each (:mod:`.link`),
 started by a clock-offset handshake (:mod:`.handshake`, :mod:`.clock`); one side's loop
 (:mod:`.side`, its settings in :mod:`.options`), both sides on one machine with their logs
-merged (:mod:`.session`), and the timing report (:mod:`.report`)."""
+merged (:mod:`.session`), the timing report (:mod:`.report`) and a live 3D view
+(:mod:`.view`)."""
 
 from typing import TYPE_CHECKING
 
@@ -30,6 +31,7 @@ _EXPORTS = {
     "LiveRun": ".session",
     "merge": ".session",
     "run_live": ".session",
+    "LiveView": ".view",
 }
 __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals())
 
@@ -39,6 +41,7 @@ if TYPE_CHECKING:
     from .packet import HEADER, VERSION, Kind, Packet, PacketError, StateWriter, decode, encode
     from .session import LiveRun, merge, run_live
     from .side import LiveSide, SideOutcome, serve
+    from .view import LiveView
 
 __all__ = [
     "ClockOffset",
@@ -47,6 +50,7 @@ __all__ = [
     "LiveOptions",
     "LiveRun",
     "LiveSide",
+    "LiveView",
     "ON_FAULT",
     "PACING",
     "Pacer",

@@ -78,6 +78,13 @@ class Link:
         except OSError:
             self.send_errors += 1
 
+    def send_to(self, data: bytes | bytearray, where: tuple[str, int]) -> None:
+        """To another address than the peer's (a monitor); failures counted."""
+        try:
+            self.sock.sendto(data, where)
+        except OSError:
+            self.send_errors += 1
+
     def receive(self, timeout: float = 0.0) -> Iterator[tuple[Packet, int]]:
         """Every datagram waiting (after up to ``timeout`` s for the first), decoded, with
         its arrival on the monotonic clock (ns; the kernel's stamp where it gives one); the

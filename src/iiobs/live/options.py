@@ -40,6 +40,7 @@ class LiveOptions:
     lead: float = 0.3
     operator_port: int | None = None
     operator_host: str = "127.0.0.1"
+    monitor_port: int | None = None
 
     def __post_init__(self) -> None:
         if self.role not in ROLES:
@@ -49,8 +50,9 @@ class LiveOptions:
         if self.pacing not in PACING:
             raise ConfigError(f"pacing must be one of {', '.join(PACING)}, got {self.pacing!r}")
         ports = {"master_port": self.master_port, "slave_port": self.slave_port}
-        if self.operator_port is not None:
-            ports["operator_port"] = self.operator_port
+        for name in ("operator_port", "monitor_port"):
+            if getattr(self, name) is not None:
+                ports[name] = getattr(self, name)
         for name, port in ports.items():
             if not 0 < port < 65536:
                 raise ConfigError(f"live {name.replace('_', ' ')} {port} is not in 1..65535")

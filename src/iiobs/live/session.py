@@ -11,6 +11,7 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -22,6 +23,9 @@ from ..teleop import TeleopResult
 from ..teleop.metrics import run_metrics
 from .options import ROLES
 from .report import side_timing
+
+if TYPE_CHECKING:
+    from .view import LiveView
 
 #: Columns a side logs for the other: the delay column of a channel is its receiver's.
 _SOURCE = {
@@ -128,10 +132,11 @@ def run_live(
     ports: tuple[int, int] | None = None,
     start_timeout: float = 60.0,
     master_extra: list[str] | None = None,
+    view: LiveView | None = None,
 ) -> LiveRun:
     """Both sides of ``prepared`` live, each an ``iiobs serve`` process reading
     ``scenario_file`` and writing to ``folder``; waits for both (the scenario's duration, plus
-    their start-up)."""
+    their start-up), showing them in ``view`` meanwhile."""
     folder.mkdir(parents=True, exist_ok=True)
     for role in ROLES:
         for suffix in (".npz", ".json"):
@@ -162,6 +167,8 @@ def run_live(
         str(folder),
         *serve_options,
     ]
+    if view is not None:
+        common += ["--monitor", str(view.port)]
     procs = {
         role: subprocess.Popen(
             [
@@ -183,13 +190,20 @@ def run_live(
     limit = prepared.plan.duration + start_timeout + 60.0
     codes, messages = {}, {}
     try:
+        # (a side prints a few lines only: its pipes cannot fill while it runs)
+        while any(p.poll() is None for p in procs.values()):
+            if time.perf_counter() - started > limit:
+                break
+            if view is not None:
+                view.poll(0.02)
+            else:
+                time.sleep(0.05)
         for role, proc in procs.items():
-            remaining = max(1.0, limit - (time.perf_counter() - started))
-            try:
-                stdout, stderr = proc.communicate(timeout=remaining)
-            except subprocess.TimeoutExpired:
+            late = proc.poll() is None
+            if late:
                 proc.kill()
-                stdout, stderr = proc.communicate()
+            stdout, stderr = proc.communicate()
+            if late:
                 stderr += f"\nthe {role} did not finish within {limit:.0f} s and was stopped"
             codes[role] = proc.returncode
             text = [line for line in (stderr + "\n" + stdout).splitlines() if line.strip()]

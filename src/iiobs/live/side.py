@@ -34,6 +34,8 @@ from .link import Link, address
 from .options import ROLES, LiveOptions
 from .packet import FAULT, MASTER, OPERATOR_ROLE, SLAVE, Kind, Packet, StateWriter, encode
 
+#: STATE copies a side sends to ``--monitor`` per second (the live view's input).
+MONITOR_HZ = 50.0
 #: How long a side that finished listens for its peer's last datagrams (ns).
 LINGER_NS = 100_000_000
 
@@ -159,6 +161,8 @@ class LiveSide:
         late = np.full(steps + 1, np.nan)  # wake-up after the deadline (ns)
         compute = np.full(steps + 1, np.nan)  # the step's work (ns)
         timeout_ns = int(o.timeout * 1e9)
+        monitor = None if o.monitor_port is None else ("127.0.0.1", o.monitor_port)
+        monitor_every = max(1, int(round(1.0 / (MONITOR_HZ * dt))))
         fault_step: int | None = None
         safe_until = steps
         interrupted = None
@@ -189,6 +193,8 @@ class LiveSide:
                     lib.run_step(ptr, k)
                 if fault_step is None:
                     link.send(writer.write(k, time.monotonic_ns(), y_own))
+                    if monitor is not None and k % monitor_every == 0:
+                        link.send_to(writer.buffer, monitor)
                 compute[k] = time.monotonic_ns() - now
                 if status[0] != RUNNING or run.diverged_in_python is not None:
                     break

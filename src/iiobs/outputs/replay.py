@@ -275,35 +275,12 @@ def _page(setup, log, t, rate, geoms, feedback) -> str:
 
 
 def _meshcat_page(setup, log, t, rate, geoms, feedback) -> str:
-    import meshcat
-    import meshcat.geometry as g
     from meshcat.animation import Animation
-    from pinocchio.visualize import MeshcatVisualizer
 
-    gap = 1.4 * max(_reach(setup.master), _reach(setup.slave))
-    offsets = {"master": np.array([0.0, -gap / 2, 0.0]), "slave": np.array([0.0, gap / 2, 0.0])}
-    # MeshCat's camera orbits the world origin: the scene is moved to put its centre there
-    center, radius = _framing(setup, log, offsets)
-    offsets = {role: offset - center for role, offset in offsets.items()}
-    with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its server's URL
-        vis = meshcat.Visualizer()
+    vis = start_server()
     try:
-        vis.delete()
+        viewers, offsets = scene(vis, setup, log, geoms)
         robots = {"master": setup.master, "slave": setup.slave}
-        viewers = {}
-        for role, robot in robots.items():
-            geom, kind = geoms[role]
-            # no collision model: it would be loaded (hidden) beside the visuals, twice the bytes
-            viz = MeshcatVisualizer(robot.model, pin.GeometryModel(), geom)
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                viz.initViewer(viewer=vis)
-                viz.loadViewerModel(rootNodeName=role)
-            vis[role].set_transform(_translation(offsets[role]))
-            # posed at the first frame before the animation is loaded, as a still
-            viz.display(robot.configuration(np.asarray(log[f"q_{role}"][0], float)))
-            viewers[role] = viz
-        _static_scene(vis, g, setup, log, offsets, radius)
         anim = Animation(default_framerate=rate)
         rows = frame_indices(t, rate)
         axis = None if setup.human is None else np.asarray(setup.human.axis, float)
@@ -329,11 +306,7 @@ def _meshcat_page(setup, log, t, rate, geoms, feedback) -> str:
         vis.set_animation(anim, play=False, repetitions=1)
         html = vis.static_html()
     finally:
-        vis.window.zmq_socket.close()
-        proc = getattr(vis.window, "server_proc", None)
-        if proc is not None:
-            proc.kill()
-            proc.wait()
+        stop_server(vis)
     note = (
         f"{setup.scenario.name}: {setup.master.name} (left, master) / {setup.slave.name} "
         f"(right, slave), {feedback} feedback, {t[0]:.1f} to {t[-1]:.1f} s at {rate:.3g} "
@@ -350,6 +323,53 @@ def _meshcat_page(setup, log, t, rate, geoms, feedback) -> str:
         'background:rgba(255,255,255,0.8);padding:4px 8px;z-index:10">' + note + "</div>"
     )
     return html.replace("</body>", overlay + "</body>", 1)
+
+
+def start_server():
+    """A MeshCat server of its own (a subprocess on localhost) and its visualizer."""
+    with warnings.catch_warnings():  # pyzmq's deprecation of what meshcat's server imports
+        warnings.simplefilter("ignore", DeprecationWarning)
+        import meshcat
+
+        with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its server's URL
+            return meshcat.Visualizer()
+
+
+def stop_server(vis) -> None:
+    vis.window.zmq_socket.close(linger=0)
+    proc = getattr(vis.window, "server_proc", None)
+    if proc is not None:
+        proc.kill()
+        proc.wait()
+
+
+def scene(vis, setup, log: dict, geoms: dict) -> tuple[dict, dict]:
+    """Both arms side by side in ``vis``, posed at the log's first sample, with the wall, the
+    force arrow's body, the end-effector traces the log has and a camera framing it all: the
+    arms' pinocchio MeshcatVisualizers and the offsets (m) they are shown at, by role."""
+    import meshcat.geometry as g
+    from pinocchio.visualize import MeshcatVisualizer
+
+    gap = 1.4 * max(_reach(setup.master), _reach(setup.slave))
+    offsets = {"master": np.array([0.0, -gap / 2, 0.0]), "slave": np.array([0.0, gap / 2, 0.0])}
+    # MeshCat's camera orbits the world origin: the scene is moved to put its centre there
+    center, radius = _framing(setup, log, offsets)
+    offsets = {role: offset - center for role, offset in offsets.items()}
+    vis.delete()
+    viewers = {}
+    for role, robot in (("master", setup.master), ("slave", setup.slave)):
+        geom, _ = geoms[role]
+        # no collision model: it would be loaded (hidden) beside the visuals, twice the bytes
+        viz = MeshcatVisualizer(robot.model, pin.GeometryModel(), geom)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            viz.initViewer(viewer=vis)
+            viz.loadViewerModel(rootNodeName=role)
+        vis[role].set_transform(_translation(offsets[role]))
+        viz.display(robot.configuration(np.asarray(log[f"q_{role}"][0], float)))
+        viewers[role] = viz
+    _static_scene(vis, g, setup, log, offsets, radius)
+    return viewers, offsets
 
 
 def _place(frame, viz, robot: Robot, q: np.ndarray) -> None:
@@ -431,8 +451,8 @@ def _pose(R: np.ndarray, p: np.ndarray) -> np.ndarray:
 def screenshot(
     page: str | Path, png: str | Path, width: int = 1200, height: int = 700, wait_ms: int = 8000
 ) -> Path:
-    """A PNG of ``page`` rendered by headless Chromium (software WebGL), after ``wait_ms`` of
-    the page's time so that the scene is loaded."""
+    """A PNG of ``page`` (a file, or a live view's http URL) rendered by headless Chromium
+    (software WebGL), after ``wait_ms`` of the page's time so that the scene is loaded."""
     import shutil
     import subprocess
 
@@ -450,7 +470,7 @@ def screenshot(
         f"--window-size={width},{height}",
         f"--virtual-time-budget={wait_ms}",
         f"--screenshot={png}",
-        Path(page).resolve().as_uri(),
+        str(page) if str(page).startswith("http") else Path(page).resolve().as_uri(),
     ]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     if done.returncode != 0 or not png.is_file():
