@@ -11,8 +11,8 @@ ROLES = ("master", "slave")
 #: How a loop waits for its next deadline: ``sleep`` (clock_nanosleep to the deadline),
 #: ``spin`` (busy-wait on the clock: a core kept busy) or ``hybrid`` (sleep to
 #: :data:`iiobs.live.clock.SPIN_NS` before it, then spin). Measured here (benchmarks/live.py):
-#: hybrid wakes at most 0.24 ms late in 99 % of steps, sleep 0.45 ms, spin 0.02 ms but takes
-#: both cores of two sides for itself; deadline misses 0.2 to 0.5 % with each. Hybrid is the
+#: hybrid wakes at most 0.16 ms late in 99 % of steps, sleep 0.37 ms, spin 0.01 ms but takes
+#: both cores of two sides for itself; deadline misses 0.1 to 0.3 % with each. Hybrid is the
 #: default.
 PACING = ("hybrid", "sleep", "spin")
 
