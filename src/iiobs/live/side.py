@@ -50,7 +50,7 @@ class SideOutcome:
     files: list[Path] = field(default_factory=list)
 
 
-def _needed_steps(channel, delays: np.ndarray, loss_u, jitter_u, dt: float) -> np.ndarray:
+def _needed_steps(channel, delays: np.ndarray, jitter_u: np.ndarray, dt: float) -> np.ndarray:
     """Per send step k_s, the first receive step at which the simulator uses that reading:
     the packet channel's arrival step; for the ideal channel the first step whose
     t - d(t) passes (k_s - 1) dt (where it is interpolated in)."""
@@ -98,9 +98,7 @@ class LiveSide:
             whole("loss_u"),
             whole("jitter_u"),
         )
-        self.needed = _needed_steps(
-            incoming, self.delay_in, self.loss_in, self.jitter_in, plan.control_dt
-        )
+        self.needed = _needed_steps(incoming, self.delay_in, self.jitter_in, plan.control_dt)
 
     def _load_chunk(self, c: int) -> None:
         for name, view in self.run.row_buffers().items():
