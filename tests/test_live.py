@@ -292,6 +292,25 @@ def test_garbage_and_strangers_are_counted_and_ignored(tmp_path):
         assert timing["packets"]["received"] == 1501
 
 
+def test_a_slave_of_another_scenario_is_refused_on_both_sides(tmp_path):
+    ports = free_ports(2)
+    master = _serve("master", ports, tmp_path, "--duration", "2", "--start-timeout", "20")
+    slave = _serve("slave", ports, tmp_path / "s", "--duration", "3")
+    try:
+        _, master_err = master.communicate(timeout=60)
+        _, slave_err = slave.communicate(timeout=60)
+    finally:
+        for p in (master, slave):
+            if p.poll() is None:
+                p.kill()
+    assert (master.returncode, slave.returncode) == (2, 2)
+    for err, who in ((master_err, "slave"), (slave_err, "master")):
+        line = err.strip().splitlines()[-1]
+        assert line.startswith(f"iiobs: error: the {who} at 127.0.0.1:"), line
+        assert "2 joints at 1000 Hz for 3000 steps" in line
+        assert "2 joints at 1000 Hz for 2000 steps" in line
+
+
 def test_an_external_operator_drives_the_master(tmp_path):
     ports = free_ports(3)
     procs = [

@@ -3,10 +3,13 @@ exchanges, NTP's formula), then the master names a start epoch on its clock and 
 converts it to its own.
 
 master                         slave
-  <-------------- PING ----------- t1          (every 10 ms until answered, then PINGS)
+  <-------------- PING ----------- t1, the slave's run (every 10 ms until answered, PINGS)
 t2, t3 ----------- PONG ---------> t4
   <-------------- READY ---------- offset, round trip    (every 10 ms until START)
   ---------------- START --------> epoch = START's send time + lead (master's clock)
+
+A PING whose run (nv, control period, steps) is not the master's is answered by a BYE with
+the fault flag and the master's run: both sides stop with one line naming both.
 """
 
 from __future__ import annotations
@@ -17,7 +20,7 @@ import time
 from ..errors import ConfigError
 from .clock import ClockOffset, offset_from
 from .link import Link
-from .packet import MASTER, SLAVE, Kind, encode
+from .packet import FAULT, MASTER, SLAVE, Kind, encode
 
 #: Ping exchanges the offset is estimated from.
 PINGS = 32
@@ -34,19 +37,28 @@ def new_session() -> int:
     return random.SystemRandom().randrange(1, 1 << 63)
 
 
-def master_start(link: Link, lead_s: float, timeout_s: float) -> tuple[int, ClockOffset]:
+def _describe(run: tuple) -> str:
+    nv, dt, steps = run
+    return f"{int(nv)} joints at {1 / dt:g} Hz for {int(steps)} steps"
+
+
+def master_start(
+    link: Link, run: tuple[int, float, int], lead_s: float, timeout_s: float
+) -> tuple[int, ClockOffset]:
     """Answer the slave's pings, and its READY with START: the start epoch (this clock, ns)
-    and the slave's offset estimate. A slave that does not know the session (0) is given it."""
+    and the slave's offset estimate. A slave that does not know the session (0) is given it;
+    one whose ``run`` (nv, control period in s, control steps) is not this one is refused, on
+    both sides, in one line."""
     session = link.session
     assert session
     link.session = None  # until the start, 0 is accepted too
     try:
-        return _master_start(link, session, lead_s, timeout_s)
+        return _master_start(link, session, run, lead_s, timeout_s)
     finally:
         link.session = session
 
 
-def _master_start(link: Link, session: int, lead_s: float, timeout_s: float):
+def _master_start(link: Link, session: int, run: tuple, lead_s: float, timeout_s: float):
     give_up = time.monotonic_ns() + int(timeout_s * 1e9)
     epoch: int | None = None
     offset = None
@@ -70,6 +82,15 @@ def _master_start(link: Link, session: int, lead_s: float, timeout_s: float):
                 link.drops["unexpected"] += 1
                 continue
             if packet.kind == Kind.PING:
+                if tuple(packet.payload) != tuple(float(x) for x in run):
+                    refusal = encode(Kind.BYE, MASTER, session, 0, time.monotonic_ns(), run, FAULT)
+                    link.send(refusal)
+                    where = f" at {link.peer[0]}:{link.peer[1]}" if link.peer else ""
+                    raise ConfigError(
+                        f"the slave{where} runs another scenario: "
+                        f"{_describe(tuple(packet.payload)) if packet.payload.size == 3 else '?'}"
+                        f", the master {_describe(run)}"
+                    )
                 sent = time.monotonic_ns()
                 link.send(
                     encode(Kind.PONG, MASTER, session, packet.sent_ns, sent, [sent - arrival])
@@ -84,9 +105,12 @@ def _master_start(link: Link, session: int, lead_s: float, timeout_s: float):
                 link.drops["unexpected"] += 1
 
 
-def slave_start(link: Link, timeout_s: float) -> tuple[int, ClockOffset]:
-    """Ping the master, then READY until START: the start epoch (this clock, ns) and the
-    offset (master minus slave). A slave without a session takes the master's."""
+def slave_start(
+    link: Link, run: tuple[int, float, int], timeout_s: float
+) -> tuple[int, ClockOffset]:
+    """Ping the master with this side's ``run`` (nv, control period in s, control steps),
+    then READY until START: the start epoch (this clock, ns) and the offset (master minus
+    slave). A slave without a session takes the master's."""
     give_up = time.monotonic_ns() + int(timeout_s * 1e9)
     exchanges: list[tuple[int, int, int, int]] = []
     offset: ClockOffset | None = None
@@ -98,7 +122,7 @@ def slave_start(link: Link, timeout_s: float) -> tuple[int, ClockOffset]:
             raise PeerLost(f"no master at {where} within {timeout_s:g} s")
         if now >= next_send:
             if offset is None:
-                link.send(encode(Kind.PING, SLAVE, link.session or 0, 0, time.monotonic_ns()))
+                link.send(encode(Kind.PING, SLAVE, link.session or 0, 0, time.monotonic_ns(), run))
             else:
                 ready = [offset.offset_ns, offset.round_trip_ns]
                 link.send(encode(Kind.READY, SLAVE, link.session or 0, 0, now, ready))
@@ -119,5 +143,11 @@ def slave_start(link: Link, timeout_s: float) -> tuple[int, ClockOffset]:
             elif packet.kind == Kind.START and offset is not None and packet.payload.size == 1:
                 epoch_master = packet.sent_ns + int(packet.payload[0])
                 return int(epoch_master - offset.offset_ns), offset
+            elif packet.kind == Kind.BYE and packet.flags & FAULT and packet.payload.size == 3:
+                where = f" at {link.peer[0]}:{link.peer[1]}" if link.peer else ""
+                raise ConfigError(
+                    f"the master{where} runs another scenario: {_describe(tuple(packet.payload))}"
+                    f", the slave {_describe(run)}"
+                )
             elif packet.kind != Kind.PONG:
                 link.drops["unexpected"] += 1

@@ -19,12 +19,14 @@ offset  type    field
 
 then the payload, float64 values:
 
-- PING: none. PONG: the master's turnaround t3 - t2 (ns). READY: the slave's estimate of the
+- PING: the slave's run: nv, control period (s), control steps (the master refuses another).
+  PONG: the master's turnaround t3 - t2 (ns). READY: the slave's estimate of the
   clock offset, master minus slave (ns), and the round trip it came with (ns). START: the
   start epoch's lead over the START's send time (ns).
 - STATE: the sender's joint positions y (rad or m, the nv the peer's P+d needs, Eq. 4: its
   controller uses the remote position only).
-- BYE: the last control step the sender ran.
+- BYE: the last control step the sender ran; at start-up, the master's run when it refuses
+  the slave's.
 - OPERATOR: the force the human applies on the master's end effector (N, world frame, 3).
 
 A 7-DOF arm's STATE is 92 bytes. A receiver drops (and counts) anything else: a datagram

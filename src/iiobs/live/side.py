@@ -128,10 +128,11 @@ class LiveSide:
                     "the operator stream",
                     peer_host_only=True,
                 )
+            run = (self.n, self.plan.control_dt, self.plan.steps)
             if o.role == "master":
-                epoch, offset = master_start(link, o.lead, o.start_timeout)
+                epoch, offset = master_start(link, run, o.lead, o.start_timeout)
             else:
-                epoch, offset = slave_start(link, o.start_timeout)
+                epoch, offset = slave_start(link, run, o.start_timeout)
             print(
                 f"iiobs serve: {o.role} running, session {link.session}, offset "
                 f"{offset.offset_ns * 1e-3:.1f} us",
