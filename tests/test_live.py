@@ -5,6 +5,8 @@ network is faster than the scenario's delay, a killed peer, garbage on the ports
 from __future__ import annotations
 
 import json
+import os
+import signal
 import socket
 import subprocess
 import sys
@@ -164,6 +166,18 @@ def test_a_live_run_completes_with_both_logs_and_its_report(tmp_path, capsys):
     cmp = report["versus_simulated"]
     assert cmp["q_rms_difference_rad"] < 1e-3 * cmp["sync_error_max"]["simulated"] * 100
     assert "deadline misses" in (out / "timing.md").read_text()
+    # sides that ended a step apart (a fault, Ctrl-C) merge over the steps both logged
+    from iiobs.live.session import SideFiles, merge
+    from iiobs.scenario import paper_scenario, prepare_run, resolve
+
+    folder = out / "live" / "observer"
+    master, slave = (SideFiles.read(folder, role, 0, "") for role in ("master", "slave"))
+    assert master is not None and slave is not None
+    slave.arrays = {
+        k: v[:-1] if v.shape[:1] == slave.arrays["t"].shape else v for k, v in slave.arrays.items()
+    }
+    merged = merge(prepare_run(resolve(paper_scenario()), "observer", 2.0), master, slave, 1.0)
+    assert merged.t.size == 2000 and np.all(np.isfinite(merged["V1"]))
 
 
 def test_a_live_view_shows_both_arms_while_it_runs(tmp_path, capsys):
@@ -344,6 +358,47 @@ def test_an_external_operator_drives_the_master(tmp_path):
     timing = json.loads((tmp_path / "master.json").read_text())["timing"]
     assert timing["operator"]["packets"] > 100
     assert timing["operator"]["drops"]["malformed"] > 100
+
+
+def test_ctrl_c_stops_both_sides_and_keeps_what_they_logged(tmp_path):
+    out = tmp_path / "out"
+    live = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "iiobs.cli",
+            "live",
+            "--duration",
+            "30",
+            "--feedback",
+            "observer",
+            "--no-compare",
+            "--out",
+            str(out),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        # a test runner may start children with SIGINT ignored; a terminal's Ctrl-C is not
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+    try:
+        deadline = time.monotonic() + 60
+        while not (out / "live" / "scenario.json").is_file() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        time.sleep(4.0)  # the sides' start-up, then a little of the run
+        os.killpg(live.pid, signal.SIGINT)
+        _, err = live.communicate(timeout=120)
+    finally:
+        if live.poll() is None:
+            live.kill()
+    assert live.returncode == 130, err
+    assert "interrupted at t = " in err.strip().splitlines()[-1]
+    with np.load(out / "observer.npz") as log:
+        assert 0 < log["t"][-1] < 30 and np.all(np.isfinite(log["q_slave"]))
+    report = json.loads((out / "timing.json").read_text())["runs"]["observer"]
+    assert report["exit_codes"] == {"master": 130, "slave": 130}
 
 
 def test_bad_live_options_are_one_line(capsys):

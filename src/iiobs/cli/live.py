@@ -225,8 +225,9 @@ def _report(args: argparse.Namespace, setup, lives: dict, shown: dict | None) ->
 def _print_summary(report: dict) -> None:
     for fb, entry in report["runs"].items():
         for role, side in entry["sides"].items():
+            rate = side["achieved_rate_hz"]
             print(
-                f"{fb:>9} {role:>6}: rate {side['achieved_rate_hz']:.2f} Hz, step p99 "
+                f"{fb:>9} {role:>6}: rate {'—' if rate is None else f'{rate:.2f}'} Hz, step p99 "
                 f"{side['step_us'].get('p99', float('nan')):.0f} us, deadline misses "
                 f"{side['deadline_misses']}, latency p99 "
                 f"{side['one_way_latency_us'].get('p99', float('nan')):.0f} us, late packets "

@@ -24,19 +24,20 @@ def side_timing(timing: dict, arrays: dict[str, np.ndarray]) -> dict:
     period_ns = 1e9 / timing["control_rate_hz"]
     late, compute = arrays["timing_late_ns"], arrays["timing_compute_ns"]
     ran = late.size
-    starts = np.arange(ran) * period_ns + late
-    span = float(starts[-1] - starts[0]) if ran > 1 else 0.0
+    # a step cut short (Ctrl-C while waiting) has no times
+    stepped = np.flatnonzero(np.isfinite(late))
+    starts = stepped * period_ns + late[stepped]
+    span = float(starts[-1] - starts[0]) if stepped.size > 1 else 0.0
+    rate = (stepped[-1] - stepped[0]) / (span * 1e-9) if span > 0 else None
     # a step misses its deadline when its work ends after the next step's deadline
-    misses = int(np.count_nonzero(late + compute > period_ns))
+    misses = int(np.count_nonzero(late[stepped] + compute[stepped] > period_ns))
     received = arrays["packet_arrived_step"] >= 0
     lateness = arrays["packet_lateness_steps"][received]
     return {
         **{k: timing[k] for k in ("role", "pacing", "steps_run", "fault", "safe_state")},
         "control_rate_hz": timing["control_rate_hz"],
-        "achieved_rate_hz": (ran - 1) / (span * 1e-9) if span > 0 else None,
-        "rate_error": ((ran - 1) / (span * 1e-9)) / timing["control_rate_hz"] - 1
-        if span > 0
-        else None,
+        "achieved_rate_hz": rate,
+        "rate_error": None if rate is None else rate / timing["control_rate_hz"] - 1,
         "wake_late_us": _percentiles_us(late),
         "step_us": _percentiles_us(compute),
         "deadline_misses": misses,
@@ -105,7 +106,7 @@ def markdown(report: dict) -> list[str]:
         lines += [f"## {fb}", "", "| | master | slave |", "|---|---|---|"]
         sides = [entry["sides"].get(r) for r in ("master", "slave")]
         for label, get in _ROWS:
-            cells = ["—" if side is None or get(side) is None else str(get(side)) for side in sides]
+            cells = [_cell(get, side) for side in sides]
             lines.append(f"| {label} | " + " | ".join(cells) + " |")
         cmp = entry.get("versus_simulated")
         if cmp:
@@ -119,6 +120,18 @@ def markdown(report: dict) -> list[str]:
             lines.append(f"| q RMS difference (rad) | {_num(cmp['q_rms_difference_rad'])} | | |")
         lines.append("")
     return lines
+
+
+def _cell(get, side: dict | None) -> str:
+    """A side's value in the table; a dash for what it did not measure (a side that wrote
+    nothing, a run cut short before two steps)."""
+    if side is None:
+        return "—"
+    try:
+        value = get(side)
+    except (KeyError, TypeError):
+        return "—"
+    return "—" if value is None else str(value)
 
 
 def _trio(p: dict) -> str:

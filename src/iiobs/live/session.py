@@ -27,6 +27,9 @@ from .report import side_timing
 if TYPE_CHECKING:
     from .view import LiveView
 
+#: Seconds a side has, after Ctrl-C, to write what it logged.
+INTERRUPT_WAIT_S = 10.0
+
 #: Columns a side logs for the other: the delay column of a channel is its receiver's.
 _SOURCE = {
     "delay_master": "slave",
@@ -84,11 +87,10 @@ def merge(prepared: PreparedRun, master: SideFiles, slave: SideFiles, wall: floa
             continue
         role = _SOURCE.get(name) or ("master" if name.endswith("_master") else "slave")
         series[name] = sides[role][name][:n_rows].copy()
-    series["Vo"] = (master.arrays["Vo"] + slave.arrays["Vo"])[:n_rows]
+    for name in ("Vo", "V1"):  # each side's own part (they may end a step apart)
+        series[name] = master.arrays[name][:n_rows] + slave.arrays[name][:n_rows]
     dq = series["q_master"] - series["q_slave"]
-    series["V1"] = (master.arrays["V1"] + slave.arrays["V1"])[:n_rows] + 0.5 * np.einsum(
-        "ij,j,ij->i", dq, tele.p, dq
-    )
+    series["V1"] = series["V1"] + 0.5 * np.einsum("ij,j,ij->i", dq, tele.p, dq)
     info = tele.run_info(plan, t, wall, "live")
     if tele.realism is not None:
         info["realism_stats"] = {
@@ -191,13 +193,21 @@ def run_live(
     codes, messages = {}, {}
     try:
         # (a side prints a few lines only: its pipes cannot fill while it runs)
-        while any(p.poll() is None for p in procs.values()):
-            if time.perf_counter() - started > limit:
-                break
-            if view is not None:
-                view.poll(0.02)
-            else:
-                time.sleep(0.05)
+        try:
+            while any(p.poll() is None for p in procs.values()):
+                if time.perf_counter() - started > limit:
+                    break
+                if view is not None:
+                    view.poll(0.02)
+                else:
+                    time.sleep(0.05)
+        except KeyboardInterrupt:
+            # Ctrl-C reached the sides too: each writes what it logged and exits 130
+            for proc in procs.values():
+                try:
+                    proc.wait(timeout=INTERRUPT_WAIT_S)
+                except subprocess.TimeoutExpired:
+                    pass
         for role, proc in procs.items():
             late = proc.poll() is None
             if late:
@@ -218,7 +228,11 @@ def run_live(
         role: side_timing(f.doc["timing"], f.arrays) for role, f in files.items() if f is not None
     }
     master, slave = files["master"], files["slave"]
-    result = None if master is None or slave is None else merge(prepared, master, slave, wall)
+    logged = [f.arrays["t"].size for f in (master, slave) if f is not None]
+    # a run stopped before two steps on both sides has nothing to merge
+    result = None
+    if master is not None and slave is not None and min(logged) >= 2:
+        result = merge(prepared, master, slave, wall)
     if result is None and all(code == 2 for code in codes.values()):
         raise ConfigError(messages["master"].removeprefix("iiobs: error: "))
     return LiveRun(prepared.feedback, result, sides, codes, messages)
