@@ -9,7 +9,10 @@ writes into the "Live teleoperation" section of benchmarks/RESULTS.md, five tabl
 3. a 7-DOF pair (two Pandas, their shipped scenario) at 1 kHz, the same way;
 4. the live view's cost (``--view``: a MeshCat server and 30 frames a second), paper and Panda;
 5. the paper's scenario under CPU load: 1, 2 and 4 busy processes on the 2 cores, bounded by
-   the run's duration.
+   the run's duration;
+
+and, in a section of its own (alone with ``--part network``), the paper's scenario through an
+emulated network (``iiobs live --network``): latencies of 1 to 50 ms, jitter, loss.
 """
 
 from __future__ import annotations
@@ -63,12 +66,83 @@ def _versus(entry: dict) -> list[str]:
     ]
 
 
+NETWORK_SECTION = "## Live teleoperation through an emulated network"
+#: DELAY_MS,JITTER_MS,LOSS of the emulated networks (the first: none, loopback as it is).
+NETWORKS = (None, "1,0.5", "5,2", "20,5,0.01", "50,10,0.05")
+
+
+def network_table(short: float, tmp: Path) -> str:
+    """The paper's scenario, observer, through each of :data:`NETWORKS`."""
+    lines = [
+        NETWORK_SECTION,
+        "",
+        f"`python benchmarks/live.py --part network` on {time.strftime('%Y-%m-%d')}: the "
+        f"paper's scenario with the observer, {short:g} s, the sides exchanging datagrams "
+        "through a relay (`iiobs live --network DELAY_MS,JITTER_MS,LOSS`) that holds each "
+        "for DELAY + U(0, JITTER) and loses LOSS of them, in both directions.",
+        "",
+        "| network | latency p50 / p99 (ms) | lost | reordered (dropped) | late packets | "
+        "most steps late | clock offset error (us, bound) | sync max live / sim (rad) | "
+        "q RMS live - sim (rad) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for net in NETWORKS:
+        extra = [] if net is None else ["--network", net]
+        runs = live(tmp / f"net{net}", "--duration", str(short), "--feedback", "observer", *extra)
+        entry = runs["observer"]
+        sides = entry["sides"].values()
+        lat = [s["one_way_latency_us"] for s in sides]
+        packets = [s["packets"] for s in sides]
+        clock = next(iter(sides))["clock"]
+        c = entry["versus_simulated"]
+        total = {k: sum(p[k] for p in packets) for k in ("lost", "reordered", "reordered_dropped")}
+        lines.append(
+            f"| {net or 'none (loopback)'} | "
+            + " / ".join(f"{max(x[p] for x in lat) * 1e-3:.2f}" for p in ("p50", "p99"))
+            + f" | {total['lost']} | {total['reordered']} ({total['reordered_dropped']})"
+            f" | {sum(p['late'] for p in packets)} | {max(p['late_steps_max'] for p in packets)} | "
+            f"{abs(clock['offset_ns']) * 1e-3:.1f} ({clock['error_bound_ns'] * 1e-3:.1f}) | "
+            f"{c['sync_error_max']['live']:.4f} / {c['sync_error_max']['simulated']:.4f} | "
+            f"{c['q_rms_difference_rad']:.2e} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def write_section(header: str, text: str) -> None:
+    """Put ``text`` as RESULTS.md's section ``header`` (replacing an older one; a new one goes
+    before "First contact", which its own script keeps last)."""
+    results = HERE / "RESULTS.md"
+    old = results.read_text()
+    if header in old:
+        before, rest = old.split(header, 1)
+        after = rest[rest.find("\n## ") + 1 :] if "\n## " in rest else ""
+    else:
+        cut = old.find("## First contact")
+        before, after = (old, "") if cut < 0 else (old[:cut], old[cut:])
+    results.write_text(before.rstrip() + "\n\n" + text + ("\n" + after if after else ""))
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=40.0, help="seconds of the long runs")
     parser.add_argument("--short", type=float, default=10.0, help="seconds of the others")
+    parser.add_argument(
+        "--part", choices=["all", "network"], default="all", help="network: its table only"
+    )
     args = parser.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="iiobs-live-"))
+    if args.part == "all":
+        text = tables(args.duration, args.short, tmp)
+        print(text)
+        write_section(SECTION, text)
+    text = network_table(args.short, tmp)
+    print(text)
+    write_section(NETWORK_SECTION, text)
+    return 0
+
+
+def tables(duration: float, short: float, tmp: Path) -> str:
+    """The first five tables (see the module docstring)."""
     lines = [
         SECTION,
         "",
@@ -87,7 +161,7 @@ def main() -> int:
         runs = live(
             tmp / pacing,
             "--duration",
-            str(args.short),
+            str(short),
             "--feedback",
             "observer",
             "--pacing",
@@ -99,21 +173,21 @@ def main() -> int:
     for title, source in (("the paper's scenario", None), ("two Pandas (7 DOF)", "panda")):
         lines += [
             "",
-            f"### {title}, {args.duration:g} s at 1 kHz",
+            f"### {title}, {duration:g} s at 1 kHz",
             "",
             f"| feedback | side | {SIDE_HEAD} | sync max live / sim (rad) | "
             "contact live / sim (s) | q RMS live - sim (rad) |",
             "|---|---|---|---|---|---|---|---|---|---|---|",
         ]
         extra = [source] if source else []
-        runs = live(tmp / (source or "paper"), *extra, "--duration", str(args.duration))
+        runs = live(tmp / (source or "paper"), *extra, "--duration", str(duration))
         for fb, entry in runs.items():
             for role, side in entry["sides"].items():
                 cells = _side_cells(side) + (_versus(entry) if role == "master" else ["", "", ""])
                 lines.append(f"| {fb} | {role} | " + " | ".join(cells) + " |")
     lines += [
         "",
-        f"### With the live view (--view), observer, {args.short:g} s",
+        f"### With the live view (--view), observer, {short:g} s",
         "",
         f"| pair | side | {SIDE_HEAD} | frames shown |",
         "|---|---|---|---|---|---|---|---|---|",
@@ -125,7 +199,7 @@ def main() -> int:
             out,
             *extra,
             "--duration",
-            str(args.short),
+            str(short),
             "--feedback",
             "observer",
             "--view",
@@ -137,7 +211,7 @@ def main() -> int:
             lines.append(f"| {source or 'paper'} | {role} | " + " | ".join(cells) + " |")
     lines += [
         "",
-        f"### Under CPU load (the paper's scenario, observer, {args.short:g} s)",
+        f"### Under CPU load (the paper's scenario, observer, {short:g} s)",
         "",
         f"| busy processes | side | {SIDE_HEAD} | sync max live / sim (rad) | "
         "contact live / sim (s) | q RMS live - sim (rad) |",
@@ -145,13 +219,10 @@ def main() -> int:
     ]
     for busy in (0, 1, 2, 4):
         load = [
-            subprocess.Popen([sys.executable, "-c", BUSY.format(s=args.short + 15)])
-            for _ in range(busy)
+            subprocess.Popen([sys.executable, "-c", BUSY.format(s=short + 15)]) for _ in range(busy)
         ]
         try:
-            runs = live(
-                tmp / f"busy{busy}", "--duration", str(args.short), "--feedback", "observer"
-            )
+            runs = live(tmp / f"busy{busy}", "--duration", str(short), "--feedback", "observer")
         finally:
             for p in load:
                 p.kill()
@@ -159,18 +230,7 @@ def main() -> int:
         for role, side in entry["sides"].items():
             cells = _side_cells(side) + (_versus(entry) if role == "master" else ["", "", ""])
             lines.append(f"| {busy} | {role} | " + " | ".join(cells) + " |")
-    text = "\n".join(lines) + "\n"
-    print(text)
-    results = HERE / "RESULTS.md"
-    old = results.read_text()
-    if SECTION in old:
-        before, rest = old.split(SECTION, 1)
-        after = rest[rest.find("\n## ") + 1 :] if "\n## " in rest else ""
-    else:
-        cut = old.find("## First contact")
-        before, after = (old, "") if cut < 0 else (old[:cut], old[cut:])
-    results.write_text(before.rstrip() + "\n\n" + text + ("\n" + after if after else ""))
-    return 0
+    return "\n".join(lines) + "\n"
 
 
 if __name__ == "__main__":

@@ -401,6 +401,52 @@ def test_ctrl_c_stops_both_sides_and_keeps_what_they_logged(tmp_path):
     assert report["exit_codes"] == {"master": 130, "slave": 130}
 
 
+def test_the_relay_holds_loses_and_stands_in_for_the_peer():
+    from iiobs.live.relay import NetworkSpec, Relay
+
+    master_port, slave_port = free_ports(2)
+    master = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    master.bind(("127.0.0.1", master_port))
+    slave = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    slave.bind(("127.0.0.1", slave_port))
+    slave.settimeout(1.0)
+    spec = NetworkSpec(delay=0.02, jitter=0.005, loss=0.3, seed=4)
+    relay = Relay(spec, ("127.0.0.1", master_port), ("127.0.0.1", slave_port))
+    try:
+        sent = {}
+        for i in range(100):
+            sent[i] = time.monotonic()
+            master.sendto(i.to_bytes(4, "little"), ("127.0.0.1", relay.ports[1]))
+        got = []
+        while True:
+            try:
+                data, sender = slave.recvfrom(64)
+            except TimeoutError:
+                break
+            i = int.from_bytes(data, "little")
+            got.append(i)
+            assert sender == ("127.0.0.1", relay.ports[0])  # as if from the master's stand-in
+            assert time.monotonic() - sent[i] >= 0.02
+    finally:
+        stats = relay.close()
+        master.close(), slave.close()
+    assert stats["lost"] + len(got) == 100 and 15 <= stats["lost"] <= 45
+    assert got != sorted(got)  # 5 ms of jitter reorders datagrams sent 0.1 ms apart
+    with pytest.raises(ConfigError, match="loss"):
+        NetworkSpec.parse("5,1,1.5")
+
+
+def test_a_live_run_through_an_emulated_network(tmp_path):
+    out = tmp_path / "out"
+    args = ["live", "--duration", "1.5", "--feedback", "observer", "--network", "3,1"]
+    assert main([*args, "--out", str(out)]) == 0
+    entry = json.loads((out / "timing.json").read_text())["runs"]["observer"]
+    assert entry["network"]["forwarded"] > 2900
+    for side in entry["sides"].values():
+        assert side["one_way_latency_us"]["p50"] >= 3000  # the relay's hold, measured
+        assert side["packets"]["late"] > 0  # the paper's delay drops below 3 ms
+
+
 def test_bad_live_options_are_one_line(capsys):
     assert main(["serve", "master", "--timeout", "0", "--out", "/tmp/unused-live"]) == 2
     assert "timeout must be > 0" in capsys.readouterr().err

@@ -94,6 +94,12 @@ def add_parser(sub) -> None:
         help="skip the simulated run of the same scenario the report compares with",
     )
     p.add_argument(
+        "--network",
+        metavar="DELAY_MS[,JITTER_MS[,LOSS]]",
+        help="an emulated network between the sides (a relay on loopback): one-way latency "
+        "DELAY_MS + uniform(0, JITTER_MS), independent LOSS fraction; e.g. 5,2,0.01",
+    )
+    p.add_argument(
         "--view",
         action="store_true",
         help="watch the arms move while it runs: a MeshCat server on localhost (its URL is "
@@ -159,6 +165,11 @@ def _passed_on(args: argparse.Namespace) -> list[str]:
 def live(args: argparse.Namespace) -> int:
     scenario = chosen_scenario(args)
     _options(args, "master")  # checked before the scenario's set-up
+    network = None
+    if args.network:
+        from ..live.relay import NetworkSpec
+
+        network = NetworkSpec.parse(args.network, args.seed or 0)
     out = output_folder(args.out)
     from ..scenario import resolve, scenario_data
 
@@ -175,7 +186,7 @@ def live(args: argparse.Namespace) -> int:
         view = LiveView(setup, free_ports(1)[0])
         print(f"live view: {view.url} (open it in a browser)", file=sys.stderr, flush=True)
     try:
-        lives = _run_all(args, setup, scenario_file, folder, _passed_on(args), view)
+        lives = _run_all(args, setup, scenario_file, folder, _passed_on(args), view, network)
     finally:
         shown = view.close() if view is not None else None
     report = _report(args, setup, lives, shown)
@@ -208,7 +219,12 @@ def _report(args: argparse.Namespace, setup, lives: dict, shown: dict | None) ->
 
     report: dict = {"runs": {}, "view": shown}
     for fb, lr in lives.items():
-        entry = {"sides": lr.sides, "exit_codes": lr.codes, "messages": lr.messages}
+        entry = {
+            "sides": lr.sides,
+            "exit_codes": lr.codes,
+            "messages": lr.messages,
+            "network": lr.network,
+        }
         if lr.result is not None and not args.no_compare:
             sim = simulate(setup, fb, duration=args.duration)
             n = min(sim.t.size, lr.result.t.size)
@@ -233,6 +249,12 @@ def _print_summary(report: dict) -> None:
                 f"{side['one_way_latency_us'].get('p99', float('nan')):.0f} us, late packets "
                 f"{side['packets']['late']}"
             )
+        if entry.get("network"):
+            net = entry["network"]
+            print(
+                f"{fb:>9} network: {net['delay_s'] * 1e3:g} ms + U(0, {net['jitter_s'] * 1e3:g})"
+                f" ms, loss {net['loss']:g}: {net['forwarded']} forwarded, {net['lost']} lost"
+            )
         cmp = entry.get("versus_simulated")
         if cmp:
             print(
@@ -248,7 +270,7 @@ def _print_summary(report: dict) -> None:
             print(f"iiobs: warning: the live view stopped: {view['failed']}", file=sys.stderr)
 
 
-def _run_all(args, setup, scenario_file, folder, passed, view) -> dict:
+def _run_all(args, setup, scenario_file, folder, passed, view, network) -> dict:
     """Each feedback's live run, in turn."""
     from ..live.session import run_live
     from ..scenario import prepare_run
@@ -277,5 +299,6 @@ def _run_all(args, setup, scenario_file, folder, passed, view) -> dict:
             master_extra=master_extra,
             start_timeout=args.start_timeout,
             view=view,
+            network=network,
         )
     return lives

@@ -2,8 +2,8 @@
 exchanging versioned UDP datagrams (:mod:`.packet`) through a socket each (:mod:`.link`),
 started by a clock-offset handshake (:mod:`.handshake`, :mod:`.clock`); one side's loop
 (:mod:`.side`, its settings in :mod:`.options`), both sides on one machine with their logs
-merged (:mod:`.session`), the timing report (:mod:`.report`) and a live 3D view
-(:mod:`.view`)."""
+merged (:mod:`.session`), the timing report (:mod:`.report`), a live 3D view
+(:mod:`.view`) and an emulated network between the sides (:mod:`.relay`)."""
 
 from typing import TYPE_CHECKING
 
@@ -32,6 +32,8 @@ _EXPORTS = {
     "merge": ".session",
     "run_live": ".session",
     "LiveView": ".view",
+    "NetworkSpec": ".relay",
+    "Relay": ".relay",
 }
 __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals())
 
@@ -39,6 +41,7 @@ if TYPE_CHECKING:
     from .clock import ClockOffset, Pacer, offset_from
     from .options import ON_FAULT, PACING, LiveOptions
     from .packet import HEADER, VERSION, Kind, Packet, PacketError, StateWriter, decode, encode
+    from .relay import NetworkSpec, Relay
     from .session import LiveRun, merge, run_live
     from .side import LiveSide, SideOutcome, serve
     from .view import LiveView
@@ -51,11 +54,13 @@ __all__ = [
     "LiveRun",
     "LiveSide",
     "LiveView",
+    "NetworkSpec",
     "ON_FAULT",
     "PACING",
     "Pacer",
     "Packet",
     "PacketError",
+    "Relay",
     "SideOutcome",
     "StateWriter",
     "VERSION",

@@ -25,6 +25,7 @@ from .options import ROLES
 from .report import side_timing
 
 if TYPE_CHECKING:
+    from .relay import NetworkSpec
     from .view import LiveView
 
 #: Seconds a side has, after Ctrl-C, to write what it logged.
@@ -116,13 +117,14 @@ def merge(prepared: PreparedRun, master: SideFiles, slave: SideFiles, wall: floa
 @dataclass
 class LiveRun:
     """One feedback's live run: the merged result (None when a side wrote nothing), each
-    side's report and exit."""
+    side's report and exit, and what the emulated network did (None without one)."""
 
     feedback: str
     result: TeleopResult | None
     sides: dict[str, dict]
     codes: dict[str, int]
     messages: dict[str, str]
+    network: dict | None = None
 
 
 def run_live(
@@ -135,16 +137,27 @@ def run_live(
     start_timeout: float = 60.0,
     master_extra: list[str] | None = None,
     view: LiveView | None = None,
+    network: NetworkSpec | None = None,
 ) -> LiveRun:
     """Both sides of ``prepared`` live, each an ``iiobs serve`` process reading
     ``scenario_file`` and writing to ``folder``; waits for both (the scenario's duration, plus
-    their start-up), showing them in ``view`` meanwhile."""
+    their start-up), showing them in ``view`` meanwhile, through an emulated ``network``
+    when one is given."""
     folder.mkdir(parents=True, exist_ok=True)
     for role in ROLES:
         for suffix in (".npz", ".json"):
             (folder / f"{role}{suffix}").unlink(missing_ok=True)
     master_port, slave_port = ports if ports is not None else free_ports(2, host)
     from .handshake import new_session
+
+    # each side binds its own port and sends to its peer's, or to the relay's stand-in for it
+    own_ports = {"master": (master_port, slave_port), "slave": (master_port, slave_port)}
+    relay = None
+    if network is not None:
+        from .relay import Relay
+
+        relay = Relay(network, (host, master_port), (host, slave_port), host)
+        own_ports = {"master": (master_port, relay.ports[1]), "slave": (relay.ports[0], slave_port)}
 
     common = [
         "--scenario",
@@ -159,10 +172,6 @@ def run_live(
         host,
         "--peer",
         host,
-        "--master-port",
-        str(master_port),
-        "--slave-port",
-        str(slave_port),
         "--start-timeout",
         repr(start_timeout),
         "--out",
@@ -180,6 +189,10 @@ def run_live(
                 "serve",
                 role,
                 *common,
+                "--master-port",
+                str(own_ports[role][0]),
+                "--slave-port",
+                str(own_ports[role][1]),
                 *(master_extra or [] if role == "master" else []),
             ],
             stdout=subprocess.PIPE,
@@ -222,6 +235,7 @@ def run_live(
         for proc in procs.values():
             if proc.poll() is None:
                 proc.kill()
+        relayed = relay.close() if relay is not None else None
     wall = time.perf_counter() - started
     files = {role: SideFiles.read(folder, role, codes[role], messages[role]) for role in ROLES}
     sides = {
@@ -235,4 +249,4 @@ def run_live(
         result = merge(prepared, master, slave, wall)
     if result is None and all(code == 2 for code in codes.values()):
         raise ConfigError(messages["master"].removeprefix("iiobs: error: "))
-    return LiveRun(prepared.feedback, result, sides, codes, messages)
+    return LiveRun(prepared.feedback, result, sides, codes, messages, relayed)
