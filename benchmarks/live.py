@@ -83,8 +83,8 @@ def network_table(short: float, tmp: Path) -> str:
         "",
         "| network | latency p50 / p99 (ms) | lost | reordered (dropped) | late packets | "
         "most steps late | clock offset error (us, bound) | sync max live / sim (rad) | "
-        "q RMS live - sim (rad) |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "contact live / sim (s) | q RMS live - sim (rad) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for net in NETWORKS:
         extra = [] if net is None else ["--network", net]
@@ -103,7 +103,7 @@ def network_table(short: float, tmp: Path) -> str:
             f" | {sum(p['late'] for p in packets)} | {max(p['late_steps_max'] for p in packets)} | "
             f"{abs(clock['offset_ns']) * 1e-3:.1f} ({clock['error_bound_ns'] * 1e-3:.1f}) | "
             f"{c['sync_error_max']['live']:.4f} / {c['sync_error_max']['simulated']:.4f} | "
-            f"{c['q_rms_difference_rad']:.2e} |"
+            f"{_versus(entry)[1]} | {c['q_rms_difference_rad']:.2e} |"
         )
     return "\n".join(lines) + "\n"
 

@@ -121,10 +121,22 @@ def test_check_says_where_a_custom_profile_fails():
         TooLong().check(2.0)
 
 
+def test_a_late_sample_goes_in_time_order_and_a_stale_one_is_refused():
+    ch = DelayChannel(ConstantDelay(0.5), [0.0])
+    for t, x in ((0.0, 0.0), (1.0, 10.0), (3.0, 30.0), (2.0, 20.0)):  # 2.0 comes late
+        ch.send(t, [x])
+    assert ch.receive(2.0)[0] == pytest.approx(15.0)  # between 1.0 and 2.0, not 1.0 and 3.0
+    assert ch.receive(3.0)[0] == pytest.approx(25.0)
+    with pytest.raises(iiobs.IiobsError, match="no newer than every sample"):
+        ch.send(1.5, [15.0])  # older than what the channel still keeps (2.0 on)
+    with pytest.raises(iiobs.IiobsError, match="repeats a time"):
+        ch.send(3.0, [30.0])
+
+
 def test_channel_refuses_out_of_order_use():
     ch = DelayChannel(ConstantDelay(0.0), [0.0])
     ch.send(1.0, [1.0])
-    with pytest.raises(iiobs.IiobsError, match="sent in time order"):
+    with pytest.raises(iiobs.IiobsError, match="no newer than every sample"):
         ch.send(0.5, [1.0])
     ch.receive(1.0)
     with pytest.raises(iiobs.IiobsError, match="went back in time"):

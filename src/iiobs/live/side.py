@@ -288,7 +288,6 @@ class _Traffic:
         self._y = np.empty(side.n)
         self._ptr = self._y.ctypes.data
         self._channel = side.incoming.native.ptr
-        self._ideal = not isinstance(side.incoming, PacketChannel)
         self._dt = side.plan.control_dt
 
     def take(self, packet: Packet, arrival: int, k: int, link: Link) -> None:
@@ -322,12 +321,9 @@ class _Traffic:
         self.last_heard = arrival
         if seq < self.newest:
             self.reordered += 1
-            if self._ideal:  # the ideal channel takes samples in time order only
-                self.reordered_dropped += 1
-                return
         self.newest = max(self.newest, seq)
         self._y[:] = packet.payload
-        side.run.lib.channel_send(
+        refused = side.run.lib.channel_send(
             self._channel,
             seq * self._dt,
             self._ptr,
@@ -335,6 +331,9 @@ class _Traffic:
             side.loss_in[seq],
             side.jitter_in[seq],
         )
+        # the ideal channel puts a late sample in time order, unless the receiver has moved
+        # past every sample it could sit between
+        self.reordered_dropped += int(refused != 0)
 
     def linger(self, link: Link, k: int) -> None:
         """The peer's last datagrams, sent as this loop ended: received, not counted lost."""

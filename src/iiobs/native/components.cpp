@@ -217,11 +217,17 @@ static bool later(const Channel::Packet& a, const Channel::Packet& b) {
   return a.seq > b.seq;
 }
 
+// Ideal channel: a sample later than every kept one is appended; an earlier one (a live
+// network reorders) is put in time order among them, unless no kept sample is older, when it
+// is of no more use (the receiver has moved past it) and refused, as is a repeated time.
 bool Channel::send(double t, const double* y, double d, double u_loss, double u_jitter) {
   if (!packet) {
-    const std::int64_t cap = (std::int64_t)times.size();
-    if (count > 0 && t <= times[(head + count - 1) % cap]) return false;
-    if (count == cap) {  // grow, keeping the order
+    if (count > 0) {
+      const double newest = times[(head + count - 1) % (std::int64_t)times.size()];
+      if (t == newest || (t < newest && !(t > times[head]))) return false;
+    }
+    if (count == (std::int64_t)times.size()) {  // grow, keeping the order
+      const std::int64_t cap = count;
       const std::int64_t grown = std::max<std::int64_t>(16, 2 * cap);
       Vec nt(grown), nv(grown * n);
       for (std::int64_t i = 0; i < count; ++i) {
@@ -233,9 +239,18 @@ bool Channel::send(double t, const double* y, double d, double u_loss, double u_
       values.swap(nv);
       head = 0;
     }
-    const std::int64_t slot = (head + count) % (std::int64_t)times.size();
-    times[slot] = t;
-    std::copy(y, y + n, values.begin() + slot * n);
+    const std::int64_t cap = (std::int64_t)times.size();
+    auto slot = [&](std::int64_t i) { return (head + i) % cap; };
+    std::int64_t at = count;  // where t goes, found from the newest back
+    while (at > 0 && times[slot(at - 1)] > t) --at;
+    if (at > 0 && times[slot(at - 1)] == t) return false;
+    for (std::int64_t i = count; i > at; --i) {
+      times[slot(i)] = times[slot(i - 1)];
+      std::copy(values.begin() + slot(i - 1) * n, values.begin() + (slot(i - 1) + 1) * n,
+                values.begin() + slot(i) * n);
+    }
+    times[slot(at)] = t;
+    std::copy(y, y + n, values.begin() + slot(at) * n);
     ++count;
     return true;
   }

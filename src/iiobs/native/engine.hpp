@@ -154,7 +154,7 @@ struct Channel : Component {
   const char* type() const override { return packet ? "packet_channel" : "delay_channel"; }
   std::string check() const override;
   void resize_rows(std::int64_t r);
-  // false: sent out of time order (ideal channel)
+  // false: older than every kept sample, or a repeated time (ideal channel)
   bool send(double t, const double* y, double d, double u_loss, double u_jitter);
   // false: t - d went back in time (ideal channel)
   bool receive(double t, double d, double* out);

@@ -3,7 +3,8 @@ reordering packet channel (the engine's ``Channel``, iiobs/native/components.cpp
 
 Ideal: ``send(t, x)`` at the sender, ``receive(t)`` = x(t - d(t)) at the receiver, linearly
 interpolated, the initial value before the first sample; only the samples a later receive can
-still need are kept.
+still need are kept. A sample sent out of time order (a live network reorders) is put in order
+among them; one older than all of them is refused.
 
 Packet: a packet sent at t_s arrives at t_s + d(t_s) + j, with j a per-packet jitter uniform in
 [0, jitter], unless the Gilbert-Elliott process loses it: a two-state Markov chain, every packet
@@ -65,7 +66,10 @@ class DelayChannel:
     def send(self, t: float, value) -> None:
         self._in[:] = value
         if self._lib.channel_send(self.native.ptr, float(t), self._in_ptr, 0.0, 0.0, 0.0):
-            raise ConfigError(f"channel: samples must be sent in time order (t = {t})")
+            raise ConfigError(
+                f"channel: a sample at t = {t} s is no newer than every sample the channel "
+                "keeps, or repeats a time"
+            )
 
     def receive(self, t: float) -> np.ndarray:
         """The signal as seen at ``t``. Returns a fresh array."""
