@@ -171,7 +171,7 @@ def test_a_live_run_completes_with_both_logs_and_its_report(tmp_path, capsys):
     from iiobs.scenario import paper_scenario, prepare_run, resolve
 
     folder = out / "live" / "observer"
-    master, slave = (SideFiles.read(folder, role, 0, "") for role in ("master", "slave"))
+    master, slave = (SideFiles.read(folder, role) for role in ("master", "slave"))
     assert master is not None and slave is not None
     slave.arrays = {
         k: v[:-1] if v.shape[:1] == slave.arrays["t"].shape else v for k, v in slave.arrays.items()

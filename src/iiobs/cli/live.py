@@ -149,7 +149,7 @@ def serve(args: argparse.Namespace) -> int:
 
 def _passed_on(args: argparse.Namespace) -> list[str]:
     """live's side options, for both serve processes."""
-    out = [
+    return [
         "--timeout",
         repr(args.timeout),
         "--on-fault",
@@ -159,7 +159,6 @@ def _passed_on(args: argparse.Namespace) -> list[str]:
         "--pacing",
         args.pacing,
     ]
-    return out
 
 
 def live(args: argparse.Namespace) -> int:
@@ -275,17 +274,17 @@ def _run_all(args, setup, scenario_file, folder, passed, view, network) -> dict:
     from ..live.session import run_live
     from ..scenario import prepare_run
 
+    master_extra = []
+    if args.operator_port is not None:
+        master_extra = [
+            "--operator-port",
+            str(args.operator_port),
+            "--operator-host",
+            args.operator_host,
+        ]
     lives = {}
     for fb in feedbacks_of(args):
         prepared = prepare_run(setup, fb, args.duration)
-        master_extra = []
-        if args.operator_port is not None:
-            master_extra = [
-                "--operator-port",
-                str(args.operator_port),
-                "--operator-host",
-                args.operator_host,
-            ]
         print(
             f"live [{fb}]: {prepared.plan.duration:g} s at {1 / prepared.plan.control_dt:g} Hz, "
             "master and slave as two processes over UDP on loopback",

@@ -20,7 +20,6 @@ from ..native import library
 from ..native.lib import log_columns
 from ..scenario.runs import PreparedRun
 from ..teleop import TeleopResult
-from ..teleop.metrics import run_metrics
 from .options import ROLES
 from .report import side_timing
 
@@ -55,22 +54,19 @@ def free_ports(count: int, host: str = "127.0.0.1") -> list[int]:
 
 @dataclass
 class SideFiles:
-    """What one side wrote: its log and timing arrays, its report, its exit."""
+    """What one side wrote: its log and timing arrays (ROLE.npz) and its report (ROLE.json)."""
 
-    role: str
     arrays: dict[str, np.ndarray]
     doc: dict
-    code: int
-    message: str
 
     @classmethod
-    def read(cls, folder: Path, role: str, code: int, message: str) -> SideFiles | None:
+    def read(cls, folder: Path, role: str) -> SideFiles | None:
         npz, doc = folder / f"{role}.npz", folder / f"{role}.json"
         if not npz.is_file() or not doc.is_file():
             return None
         with np.load(npz) as data:
             arrays = {k: data[k] for k in data.files}
-        return cls(role, arrays, json.loads(doc.read_text()), code, message)
+        return cls(arrays, json.loads(doc.read_text()))
 
 
 def merge(prepared: PreparedRun, master: SideFiles, slave: SideFiles, wall: float) -> TeleopResult:
@@ -98,17 +94,9 @@ def merge(prepared: PreparedRun, master: SideFiles, slave: SideFiles, wall: floa
             role: doc.doc["info"]["realism_stats"][role]
             for role, doc in (("master", master), ("slave", slave))
         }
-    setup = prepared.setup
-    info.update(
-        scenario=setup.scenario.name,
-        feedback=prepared.feedback,
-        bounds_master=setup.bounds_master.as_dict(),
-        bounds_slave=setup.bounds_slave.as_dict(),
-        live={role: doc.doc["timing"] for role, doc in (("master", master), ("slave", slave))},
-    )
+    info["live"] = {role: doc.doc["timing"] for role, doc in (("master", master), ("slave", slave))}
     divergence = master.doc["info"]["divergence"] or slave.doc["info"]["divergence"]
-    result = TeleopResult(t, series, info)
-    result.metrics = run_metrics(result)
+    result = prepared.finish(TeleopResult(t, series, info))
     if divergence:
         result.metrics.update(stable=False, diverged=divergence)
     return result
@@ -133,7 +121,6 @@ def run_live(
     folder: Path,
     serve_options: list[str],
     host: str = "127.0.0.1",
-    ports: tuple[int, int] | None = None,
     start_timeout: float = 60.0,
     master_extra: list[str] | None = None,
     view: LiveView | None = None,
@@ -147,7 +134,7 @@ def run_live(
     for role in ROLES:
         for suffix in (".npz", ".json"):
             (folder / f"{role}{suffix}").unlink(missing_ok=True)
-    master_port, slave_port = ports if ports is not None else free_ports(2, host)
+    master_port, slave_port = free_ports(2, host)
     from .handshake import new_session
 
     # each side binds its own port and sends to its peer's, or to the relay's stand-in for it
@@ -237,7 +224,7 @@ def run_live(
                 proc.kill()
         relayed = relay.close() if relay is not None else None
     wall = time.perf_counter() - started
-    files = {role: SideFiles.read(folder, role, codes[role], messages[role]) for role in ROLES}
+    files = {role: SideFiles.read(folder, role) for role in ROLES}
     sides = {
         role: side_timing(f.doc["timing"], f.arrays) for role, f in files.items() if f is not None
     }

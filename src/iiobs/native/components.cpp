@@ -222,10 +222,7 @@ static bool later(const Channel::Packet& a, const Channel::Packet& b) {
 // is of no more use (the receiver has moved past it) and refused, as is a repeated time.
 bool Channel::send(double t, const double* y, double d, double u_loss, double u_jitter) {
   if (!packet) {
-    if (count > 0) {
-      const double newest = times[(head + count - 1) % (std::int64_t)times.size()];
-      if (t == newest || (t < newest && !(t > times[head]))) return false;
-    }
+    if (count > 0 && !(t > times[head])) return false;  // (a repeated time: found below)
     if (count == (std::int64_t)times.size()) {  // grow, keeping the order
       const std::int64_t cap = count;
       const std::int64_t grown = std::max<std::int64_t>(16, 2 * cap);

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import contextlib
 import io
-import json
 import os
 import time
 import warnings
@@ -199,7 +198,7 @@ def write_replay(
     there) to the end; when the page would exceed ``budget_mb`` the frame rate is lowered
     (subsampling; the end of the run is always kept).
     """
-    from ..scenario import parse_scenario, resolve
+    from ..scenario import load_scenario, resolve
 
     began = time.perf_counter()
     run_dir = Path(run_dir)
@@ -207,12 +206,7 @@ def write_replay(
     if not (fps > 0 and budget_mb > 0):
         raise ConfigError(f"fps and the size budget must be positive, got {fps}, {budget_mb}")
     name, log_path = find_log(run_dir, feedback)
-    try:
-        scenario = parse_scenario(
-            json.loads((run_dir / "scenario.json").read_text()), str(run_dir / "scenario.json")
-        )
-    except ValueError as exc:
-        raise ConfigError(f"{run_dir / 'scenario.json'}: not JSON ({exc})") from None
+    scenario = load_scenario(run_dir / "scenario.json")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         setup = resolve(scenario)

@@ -51,6 +51,19 @@ class PreparedRun:
     initial: dict
     label: str
 
+    def finish(self, result: TeleopResult) -> TeleopResult:
+        """``result`` of this run (however it was run) with what it was (scenario, feedback,
+        bounds) in its info and its metrics."""
+        setup = self.setup
+        result.info.update(
+            scenario=setup.scenario.name,
+            feedback=self.feedback,
+            bounds_master=setup.bounds_master.as_dict(),
+            bounds_slave=setup.bounds_slave.as_dict(),
+        )
+        result.metrics = run_metrics(result)
+        return result
+
 
 def prepare_run(
     setup: Setup, feedback: str, duration: float | None = None, knobs: dict | None = None
@@ -126,14 +139,7 @@ def run_prepared(runs: list[PreparedRun], progress: bool = False) -> list[Teleop
     done_results = [r for r in results if r is not None]
     assert len(done_results) == len(runs)  # every group ran
     for run, result in zip(runs, done_results):
-        sc = run.setup.scenario
-        result.info.update(
-            scenario=sc.name,
-            feedback=run.feedback,
-            bounds_master=run.setup.bounds_master.as_dict(),
-            bounds_slave=run.setup.bounds_slave.as_dict(),
-        )
-        result.metrics = run_metrics(result)
+        run.finish(result)
     return done_results
 
 
