@@ -23,6 +23,8 @@ def lockstep(setup, feedback: str, duration: float):
             side.run.step(k)
         for side, peer in zip(sides, sides[::-1]):
             assert side.take(k, peer.reading.copy())
+    for side in sides:
+        side.close()
     logs = []
     for side in sides:
         res = side.run.result(1.0, "live", None, 1)

@@ -179,3 +179,9 @@ def test_the_engine_says_when_a_reading_is_first_used(kind):
     for k in (1, 7, 50, 123, 301):
         assert needed[k] == _first_use(make, k, delays, jitter_us, dt), k
     assert np.all(np.diff(needed) >= 0) and np.all(needed >= np.arange(steps))
+    # from a later first step, given the delays far enough past the steps asked (100 steps,
+    # beyond the 35 ms delay), the same answers: what a live side computes a chunk at a time
+    first, asked, span = 150, 50, 150
+    rows = slice(first, first + span)
+    part = make().needed_steps(dt, delays[rows], jitter_us[rows], first)
+    np.testing.assert_array_equal(part[:asked], needed[first : first + asked])

@@ -203,7 +203,7 @@ def test_a_live_run_completes_with_both_logs_and_its_report(tmp_path, capsys):
         assert side["steps_run"] == 2001 and side["fault"] is None
         assert side["packets"]["received"] == 2001 and side["packets"]["lost"] == 0
         assert side["one_way_latency_us"]["n"] == 2001
-        assert (out / "live" / "observer" / f"{role}.npz").is_file()
+        assert (out / "live" / "observer" / f"{role}.timing.parquet").is_dir()
         assert (out / "live" / "observer" / f"{role}.parquet").is_dir()
     metrics = json.loads((out / "metrics.json").read_text())["observer"]
     assert metrics["stable"] and metrics["simulated_s"] == pytest.approx(2.0)
@@ -334,8 +334,7 @@ def test_a_killed_slave_stops_the_master_safely_with_its_log(tmp_path):
     assert any(
         line.startswith("iiobs serve: master at t = ") and ": hold: " in line for line in lines
     )
-    with np.load(tmp_path / "master.npz") as npz:
-        log = {**npz, **read_log(tmp_path / "master.parquet")}
+    log = {**read_log(tmp_path / "master.timing.parquet"), **read_log(tmp_path / "master.parquet")}
     t, q = log["t"], log["q_master"]
     last = int(log["packet_arrived_step"].max())  # the step that took the last datagram
     # silence is counted in the master's own steps: the fault is the first step more than

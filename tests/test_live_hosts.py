@@ -33,7 +33,7 @@ def test_master_and_slave_on_two_hosts_of_a_private_network(tmp_path):
     """Each side in its own namespace binding its own address (no loopback between them),
     authenticated; the slave learns the session from the master. The run is the loopback
     run's: every datagram received, the simulated trajectories within 1e-3 rad."""
-    from iiobs.live.report import side_timing, versus_simulated
+    from iiobs.live.report import versus_simulated
     from iiobs.scenario import paper_scenario, prepare_run, resolve
     from iiobs.teleop import run_batch
 
@@ -64,7 +64,7 @@ def test_master_and_slave_on_two_hosts_of_a_private_network(tmp_path):
         timing = f.doc["timing"]
         assert timing["authenticated"] and timing["packets"]["received"] == 1501
         assert sum(timing["drops"].values()) == 0
-        side = side_timing(timing, f.arrays)
+        side = f.report()
         assert 0 < side["one_way_latency_us"]["p50"] < 5000
     assert files["master"].doc["options"]["bind"] == ADDRESSES[0]
     assert files["slave"].doc["options"]["session"] == 0  # it took the master's

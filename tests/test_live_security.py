@@ -386,7 +386,9 @@ def test_the_watchdog_rules_on_a_known_schedule():
     """Silence and staleness, stepped by hand against a constant 5-step delay."""
     from iiobs.live.watchdog import Watchdog
 
-    needed = np.arange(100) + 5  # each sample needed 5 steps after it was sent
+    def needed(seq: int) -> int | None:  # each sample needed 5 steps after it was sent
+        return seq + 5 if seq < 100 else None
+
     dog = Watchdog("slave", 1e-3, 0.01, 0.004, needed, grace_steps=2)
     assert dog.timeout_steps == 10 and dog.stale_steps == 4
     assert dog.check(7, 0) is None  # nothing needed yet (sample 0 at step 5), not silent

@@ -75,6 +75,11 @@ def test_exact_squares_are_the_exact_sum_however_the_values_come():
     for part in np.array_split(np.abs(x), [7, 2000]):
         sums.add(part)
     assert sums.mean() == [float(sum(Fraction(float(v)) for v in np.abs(x).tolist()) / x.size)]
+    signed = ExactSum()  # values of both signs, cancelling over 300 orders of magnitude
+    for part in np.array_split(np.concatenate([x, -x[::2]]), [3, 1500, 4000]):
+        signed.add(part)
+    kept = x.tolist() + (-x[::2]).tolist()
+    assert signed.mean() == [float(sum(Fraction(float(v)) for v in kept) / len(kept))]
     with_nan = ExactSquares()
     with_nan.add(np.array([1.0, np.nan]))
     assert math.isnan(with_nan.rms()[0])

@@ -25,7 +25,7 @@ def live_run(seconds: float) -> dict:
     """``iiobs live`` in a fresh process for ``seconds`` simulated: its wall time (s) and ratio
     to ``seconds``, the session's peak RSS, and per side its peak RSS (MB), the steps it ran
     and missed, and the bytes per simulated second of its log (``ROLE.parquet``) and of its
-    timing arrays (``ROLE.npz``)."""
+    timing log (``ROLE.timing.parquet``)."""
     command = [sys.executable, "-m", "iiobs.cli", "live", ROBOT, "--duration", str(seconds)]
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp)
@@ -39,7 +39,7 @@ def live_run(seconds: float) -> dict:
                 "steps_run": report["sides"][role]["steps_run"],
                 "deadline_misses": report["sides"][role]["deadline_misses"],
                 "log_bytes_per_s": bytes_of(folder / f"{role}.parquet") / seconds,
-                "timing_bytes_per_s": bytes_of(folder / f"{role}.npz") / seconds,
+                "timing_bytes_per_s": bytes_of(folder / f"{role}.timing.parquet") / seconds,
             }
             for role in ROLES
         }

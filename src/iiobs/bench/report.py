@@ -299,7 +299,7 @@ def live_run_table(rows: list[dict]) -> str:
         "watchdogs at 0.2 s; peak RSS is each process's high-water mark.",
         "",
         "| simulated s | wall s | wall / simulated | master: peak RSS MB | slave: peak RSS MB "
-        "| session: peak RSS MB | master log B/s | slave log B/s | timing arrays B/s (each) "
+        "| session: peak RSS MB | master log B/s | slave log B/s | timing logs B/s (each) "
         "| deadline misses (master / slave) |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]

@@ -29,6 +29,7 @@ DROPS = (
     "unexpected",
     "duplicate",
     "out_of_range",
+    "expired",
 )
 #: The reasons that say the peer speaks another version or holds another key (or none): at
 #: start-up a few of them from the peer's address, and nothing it sent taken, refuse it.

@@ -4,57 +4,91 @@ simulated run of the same scenario."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 
 import numpy as np
 
 from ..logs.store import aligned
 from ..teleop import TeleopResult
-from ..teleop.exact import ExactSquares
+from ..teleop.exact import ExactSquares, ExactSum, Percentile
 from .options import ROLES
 
 #: Percentiles the report gives.
 PERCENTILES = (50, 90, 99, 99.9)
 
 
-def _percentiles_us(ns: np.ndarray) -> dict:
-    x = ns[np.isfinite(ns)] * 1e-3
-    if x.size == 0:
-        return {"n": 0}
-    out = {f"p{p:g}": float(np.percentile(x, p)) for p in PERCENTILES}
-    out.update(max=float(x.max()), mean=float(x.mean()), n=int(x.size))
-    return out
+class _Spread:
+    """Values added a part at a time (ns; NaN ones skipped), summed up in microseconds as
+    the report gives them: percentiles (numpy's, bit for bit), maximum, mean (correctly
+    rounded), count."""
+
+    def __init__(self) -> None:
+        self.values = Percentile()
+        self.total = ExactSum()
+        self.max = -math.inf
+
+    def add(self, ns: np.ndarray) -> None:
+        x = ns[np.isfinite(ns)] * 1e-3
+        if x.size:
+            self.values.add(x)
+            self.total.add(x)
+            self.max = max(self.max, float(x.max()))
+
+    def summary(self) -> dict:
+        n = self.values.count
+        if n == 0:
+            return {"n": 0}
+        out = {f"p{p:g}": self.values.percentile(p) for p in PERCENTILES}
+        out.update(max=self.max, mean=self.total.mean()[0], n=n)
+        self.values.close()
+        return out
 
 
-def side_timing(timing: dict, arrays: dict[str, np.ndarray]) -> dict:
-    """One side's report from what it wrote (its ROLE.json timing and ROLE.npz arrays)."""
+def side_timing(timing: dict, parts: Iterable[dict[str, np.ndarray]]) -> dict:
+    """One side's report from what it wrote: its ROLE.json ``timing`` and its timing log a
+    part at a time (ROLE.timing.parquet: :data:`~iiobs.live.sidelog.TIMING_SERIES`)."""
     period_ns = 1e9 / timing["control_rate_hz"]
-    late, compute = arrays["timing_late_ns"], arrays["timing_compute_ns"]
-    ran = late.size
-    # a step cut short (Ctrl-C while waiting) has no times
-    stepped = np.flatnonzero(np.isfinite(late))
-    starts = stepped * period_ns + late[stepped]
-    span = float(starts[-1] - starts[0]) if stepped.size > 1 else 0.0
-    rate = (stepped[-1] - stepped[0]) / (span * 1e-9) if span > 0 else None
-    # a step misses its deadline when its work ends after the next step's deadline
-    misses = int(np.count_nonzero(late[stepped] + compute[stepped] > period_ns))
-    received = arrays["packet_arrived_step"] >= 0
-    lateness = arrays["packet_lateness_steps"][received]
+    ran = timing["steps_run"]
+    late_us, step_us, latency_us = _Spread(), _Spread(), _Spread()
+    misses = 0
+    lateness_max = 0
+    # the first and last steps with times (a step cut short, Ctrl-C while waiting, has
+    # none), and when each started (ns)
+    first: tuple[int, float] | None = None
+    last: tuple[int, float] | None = None
+    row = 0
+    for part in parts:
+        late, compute = part["late_ns"], part["compute_ns"]
+        stepped = np.flatnonzero(np.isfinite(late))
+        if stepped.size:
+            i, j = row + int(stepped[0]), row + int(stepped[-1])
+            if first is None:
+                first = (i, i * period_ns + float(late[stepped[0]]))
+            last = (j, j * period_ns + float(late[stepped[-1]]))
+        # a step misses its deadline when its work ends after the next step's deadline
+        misses += int(np.count_nonzero(late[stepped] + compute[stepped] > period_ns))
+        late_us.add(late)
+        step_us.add(compute)
+        latency_us.add(part["packet_latency_ns"])
+        received = part["packet_arrived_step"] >= 0
+        if received.any():
+            lateness_max = max(lateness_max, int(part["packet_lateness_steps"][received].max()))
+        row += late.size
+    span = last[1] - first[1] if first is not None and last is not None else 0.0
+    rate = (last[0] - first[0]) / (span * 1e-9) if span > 0 and first and last else None
     return {
         **{k: timing[k] for k in ("role", "pacing", "steps_run", "fault", "safe_state")},
         **{k: timing.get(k) for k in ("authenticated", "realtime", "transitions", "peak_rss_mb")},
         "control_rate_hz": timing["control_rate_hz"],
         "achieved_rate_hz": rate,
         "rate_error": None if rate is None else rate / timing["control_rate_hz"] - 1,
-        "wake_late_us": _percentiles_us(late),
-        "step_us": _percentiles_us(compute),
+        "wake_late_us": late_us.summary(),
+        "step_us": step_us.summary(),
         "deadline_misses": misses,
         "deadline_miss_fraction": misses / ran if ran else 0.0,
-        "one_way_latency_us": _percentiles_us(arrays["packet_latency_ns"]),
-        "packets": {
-            **timing["packets"],
-            "late_steps_max": int(lateness.max()) if lateness.size else 0,
-        },
+        "one_way_latency_us": latency_us.summary(),
+        "packets": {**timing["packets"], "late_steps_max": lateness_max},
         "drops": timing["drops"],
         "clock": timing["clock"],
     }

@@ -29,6 +29,7 @@ from .auth import write_key
 from .options import ROLES, LiveOptions
 from .report import side_timing
 from .settings import SideSettings
+from .sidelog import timing_stem
 
 if TYPE_CHECKING:
     from .relay import NetworkSpec
@@ -53,20 +54,26 @@ def free_ports(count: int, host: str = "127.0.0.1") -> list[int]:
 @dataclass
 class SideFiles:
     """What one side wrote: its log (ROLE.parquet, or a log in memory: ``t`` and the series
-    by name), its report (ROLE.json) and its step times and packets (ROLE.npz)."""
+    by name), its report (ROLE.json) and its timing log (ROLE.timing.parquet: its step times
+    and the peer's packets, :data:`~iiobs.live.sidelog.TIMING_SERIES`)."""
 
     log: StoredLog | dict[str, np.ndarray]
     doc: dict
-    arrays: dict[str, np.ndarray] = field(default_factory=dict)
+    timing: StoredLog | None = None
 
     @classmethod
     def read(cls, folder: Path, role: str) -> SideFiles | None:
-        npz, doc = folder / f"{role}.npz", folder / f"{role}.json"
-        if not npz.is_file() or not doc.is_file():
+        """The side's files in ``folder`` (None: it wrote no report, or no log)."""
+        doc, timing = folder / f"{role}.json", folder / f"{timing_stem(role)}{SUFFIX}"
+        if not doc.is_file() or not timing.exists():
             return None
-        with np.load(npz) as data:
-            arrays = {k: data[k] for k in data.files}
-        return cls(StoredLog(folder / f"{role}{SUFFIX}"), json.loads(doc.read_text()), arrays)
+        log = StoredLog(folder / f"{role}{SUFFIX}")
+        return cls(log, json.loads(doc.read_text()), StoredLog(timing))
+
+    def report(self) -> dict:
+        """Its timing report (:func:`~iiobs.live.report.side_timing`)."""
+        assert self.timing is not None
+        return side_timing(self.doc["timing"], self.timing.chunks())
 
     @property
     def rows(self) -> int:
@@ -173,9 +180,9 @@ def run_live(
     if options.key is None:
         options = replace(options, key=str(write_key(folder / "live.key", replace=True)))
     for role in ROLES:
-        for suffix in (".npz", ".json"):
-            (folder / f"{role}{suffix}").unlink(missing_ok=True)
-        shutil.rmtree(folder / f"{role}{SUFFIX}", ignore_errors=True)
+        (folder / f"{role}.json").unlink(missing_ok=True)
+        for stem in (role, timing_stem(role)):
+            shutil.rmtree(folder / f"{stem}{SUFFIX}", ignore_errors=True)
     host = options.bind
     master_port, slave_port = free_ports(2, host)
     from .handshake import new_session
@@ -261,11 +268,7 @@ def run_live(
         relayed = relay.close() if relay is not None else None
     wall = time.perf_counter() - started
     sides_files = {role: SideFiles.read(folder, role) for role in ROLES}
-    sides = {
-        role: side_timing(f.doc["timing"], f.arrays)
-        for role, f in sides_files.items()
-        if f is not None
-    }
+    sides = {role: f.report() for role, f in sides_files.items() if f is not None}
     master, slave = sides_files["master"], sides_files["slave"]
     logged = [f.rows for f in (master, slave) if f is not None]
     # a run stopped before two steps on both sides has nothing to merge

@@ -13,7 +13,9 @@ counted as *late* and its step-difference logged.
 
 Every datagram is numbered and, with a key, authenticated (:mod:`.link`, :mod:`.auth`); a peer
 silent, or its samples stale, beyond the watchdogs' limits (:mod:`.watchdog`) puts this side in
-its safe state; what the side records, and writes at the end, is :mod:`.sidelog`'s.
+its safe state; what the side records, and writes as it runs, is :mod:`.sidelog`'s. Its memory
+does not grow with the run's length: the tables it steps on are drawn a few chunks ahead
+(:mod:`.tables`), its logs written a chunk at a time.
 """
 
 from __future__ import annotations
@@ -41,13 +43,17 @@ from .packet import FAULT, MASTER, OPERATOR_ROLE, SLAVE, Kind, Packet, StateLayo
 from .realtime import Realtime, core_of
 from .realtime import enter as enter_realtime
 from .realtime import leave as leave_realtime
-from .sidelog import SideLog
+from .sidelog import SideLog, timing_stem
+from .tables import SideTables
 from .watchdog import Watchdog
 
 #: STATE copies a side sends to ``--monitor`` per second (the live view's input).
 MONITOR_HZ = 50.0
 #: How long a side that finished listens for its peer's last datagrams (ns).
 LINGER_NS = 100_000_000
+#: The interpreter's switch interval in the paced loop (s): the thread drawing the tables
+#: ahead gives the loop the GIL within this, not Python's default 5 ms.
+SWITCH_INTERVAL_S = 1e-4
 
 
 @dataclass
@@ -61,7 +67,7 @@ class SideOutcome:
 
 
 class LiveSide:
-    """One side's engine run, its tables of random numbers for the whole run, and the loop."""
+    """One side's engine run, its tables drawn a few chunks ahead, and the loop."""
 
     def __init__(self, prepared: PreparedRun, options: LiveOptions) -> None:
         self.prepared, self.options = prepared, options
@@ -70,50 +76,28 @@ class LiveSide:
         self.plan = plan
         self.run = run = EngineRun(prepared)
         run.run_side(s, operated=options.operator_port is not None)
-        # every chunk's random numbers, delays and human forces, drawn once before the start
-        # (the loop only copies a chunk in) exactly as the simulator draws them
         run.begin()
-        self.chunks = [_copies(run.row_buffers())]
-        for k0 in range(CHUNK, plan.steps + 1, CHUNK):
-            run.fill(k0, min(k0 + CHUNK, plan.steps + 1))
-            self.chunks.append(_copies(run.row_buffers()))
-        self._load_chunk(0)
-        self.incoming = incoming = run.channels[1 - s]
-        steps = plan.steps + 1
-
-        def whole(name: str) -> np.ndarray:
-            """The incoming channel's buffer ``name`` over the whole run (a send's values
-            at its send step, which may be in an earlier chunk than its arrival)."""
-            key = f"channel_{ROLES[1 - s]}.{name}"
-            if key not in self.chunks[0]:
-                return np.zeros(steps)
-            return np.concatenate([c[key][:CHUNK] for c in self.chunks])[:steps]
-
-        self.delay_in, self.loss_in, self.jitter_in = (
-            whole("delay"),
-            whole("loss_u"),
-            whole("jitter_u"),
-        )
-        self.needed = incoming.needed_steps(plan.control_dt, self.delay_in, self.jitter_in)
+        self.tables = SideTables(prepared, run, s)
         #: a STATE's payload: what the peer's coupling needs (joint positions, or the pose)
         joints = self.run.side_view("y", s).size
         self.layout = StateLayout(joints, 0 if self.run.coupling is None else self.reading.size)
         self.n = self.layout.size
 
-    def _load_chunk(self, c: int) -> None:
-        for name, view in self.run.row_buffers().items():
-            view[:] = self.chunks[c][name]
-        self.run.native.set(chunk_start=c * CHUNK)
-
     def begin_step(self, k: int) -> None:
         """The random numbers, delays and human forces of control step k in the engine."""
         if k and k % CHUNK == 0:
-            self._load_chunk(k // CHUNK)
+            self.tables.enter(k // CHUNK)
 
     def take(self, seq: int, y: np.ndarray) -> bool:
         """The peer's reading of its step ``seq`` into the incoming channel, with the delay and
-        draws the simulator gives it at that step (False: too late for the channel)."""
-        return self.run.feed(seq, y, self.delay_in[seq], self.loss_in[seq], self.jitter_in[seq])
+        draws the simulator gives it at that step (False: too late for the channel, or for
+        the draws kept)."""
+        draws = self.tables.draws(seq)
+        return draws is not None and self.run.feed(seq, y, *draws)
+
+    def close(self) -> None:
+        """Stop drawing tables (the run is over, or given up)."""
+        self.tables.close()
 
     @property
     def reading(self) -> np.ndarray:
@@ -123,8 +107,8 @@ class LiveSide:
 
     def serve(self, out: Path) -> SideOutcome:
         """Connect, run the scenario's duration paced by the wall clock, write this side's
-        log (ROLE.parquet, appended a chunk at a time as it runs), timing (ROLE.npz) and
-        report (ROLE.json) to ``out``."""
+        log (ROLE.parquet) and timing log (ROLE.timing.parquet), each appended a chunk at a
+        time as it runs, and its report (ROLE.json) to ``out``."""
         o = self.options
         master = address(o.bind if o.role == "master" else o.peer, o.master_port, "master")
         slave = address(o.bind if o.role == "slave" else o.peer, o.slave_port, "slave")
@@ -172,6 +156,7 @@ class LiveSide:
                 epoch, offset = slave_start(link, run, o.start_timeout)
             return self._loop(link, operator, epoch, offset, out, realtime)
         finally:
+            self.close()
             if realtime is not None:
                 leave_realtime(realtime)
             link.close()
@@ -203,17 +188,18 @@ class LiveSide:
         # a side killed mid-run leaves its log up to its last chunk
         about = {"control_dt": dt, "log_every": plan.log_every, "nv": self.prepared.tele.nv}
         run.stream(Background(RunLog(out, o.role, run.log.series, about=about, part_rows=CHUNK)))
-        log = SideLog(o.role, steps, dt)
+        log = SideLog(o.role, steps, dt, out)
         watchdog = Watchdog(
             ROLES[1 - s],
             dt,
             o.timeout,
             o.stale,
-            self.needed,
+            self.tables.needed,
             math.ceil(offset.round_trip_ns * 1e-9 / dt),
         )
         # the peer's clock minus this side's (the offset is the master's minus the slave's)
-        traffic = _Traffic(self, offset.offset_ns if s == 1 else -offset.offset_ns, watchdog)
+        peer_minus_own = offset.offset_ns if s == 1 else -offset.offset_ns
+        traffic = _Traffic(self, log, peer_minus_own, watchdog)
         hand = _Operator(run, o.timeout, log) if operator is not None else None
         monitor = None if o.monitor_port is None else ("127.0.0.1", o.monitor_port)
         monitor_every = max(1, int(round(1.0 / (MONITOR_HZ * dt))))
@@ -223,9 +209,13 @@ class LiveSide:
         interrupted = None
         k = 0
         gc.disable()  # a collection inside the loop is a missed deadline
+        switch = sys.getswitchinterval()
+        sys.setswitchinterval(SWITCH_INTERVAL_S)
         try:
             for k in range(steps + 1):
-                self.begin_step(k)
+                if k % CHUNK == 0:
+                    self.begin_step(k)
+                    log.enter(k // CHUNK)
                 now = pacer.wait(k)
                 for packet, arrival in link.receive():
                     traffic.take(packet, arrival, k, link)
@@ -235,6 +225,7 @@ class LiveSide:
                     fault = traffic.fault or watchdog.check(k, _refused(link))
                     if fault is not None:
                         fault_step = k
+                        log.fault(k)
                         safe_until = min(steps, k + int(round(o.safe_duration / dt)))
                         run.enter_safe_state(o.on_fault)
                         log.transition(k, o.on_fault, fault)
@@ -262,6 +253,7 @@ class LiveSide:
         except KeyboardInterrupt:
             interrupted = f"t = {k * dt:.4f} s"
         finally:
+            sys.setswitchinterval(switch)
             gc.enable()
         finished = run.done and fault is None
         for _ in range(3):
@@ -302,12 +294,14 @@ class LiveSide:
             "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
         }
         result = run.result(ran * dt, "live", interrupted is not None, 1)
-        # the engine's log is ROLE.parquet, written as the side ran
+        log.finish(ran)
+        # the engine's log and the timing log were written as the side ran
         files = [
-            *log.write(out, result, ran, timing, o, traffic.arrays()),
+            *log.write(out, result, timing, o),
             out / f"{o.role}{SUFFIX}",
+            out / f"{timing_stem(o.role)}{SUFFIX}",
         ]
-        npz = files[0]
+        report = files[0]
         if interrupted:
             return SideOutcome(130, f"the {o.role} was interrupted at {interrupted}", files)
         if fault_step is not None:
@@ -317,12 +311,12 @@ class LiveSide:
             return SideOutcome(
                 3,
                 f"{fault} (t = {fault_step * dt:.3f} s): the {o.role} {action} for "
-                f"{(safe_until - fault_step) * dt:.2f} s and wrote {npz}",
+                f"{(safe_until - fault_step) * dt:.2f} s and wrote {report}",
                 files,
             )
         if result.diverged:
             return SideOutcome(1, f"the {o.role} diverged: {result.diverged}", files)
-        return SideOutcome(0, f"the {o.role} ran {ran} steps; wrote {npz}", files)
+        return SideOutcome(0, f"the {o.role} ran {ran} steps; wrote {report}", files)
 
 
 def _refused(link: Link) -> int:
@@ -333,17 +327,18 @@ def _refused(link: Link) -> int:
 
 class _Traffic:
     """The peer's datagrams as they come: each STATE into the incoming channel (at its send
-    step's time, delay and random numbers), what is heard when, and the packet counts."""
+    step's time, delay and random numbers) and into the side's log (when it was heard, how
+    late), and the packet counts."""
 
-    def __init__(self, side: LiveSide, peer_minus_own: float, watchdog: Watchdog) -> None:
-        self.side, self.peer_minus_own, self.watchdog = side, peer_minus_own, watchdog
-        steps = side.plan.steps + 1
+    def __init__(
+        self, side: LiveSide, log: SideLog, peer_minus_own: float, watchdog: Watchdog
+    ) -> None:
+        self.side, self.log = side, log
+        self.peer_minus_own, self.watchdog = peer_minus_own, watchdog
+        self.steps = side.plan.steps + 1
         self.peer = SLAVE if side.s == 0 else MASTER
         # the peer's: its joints are this side's in joint mode, its pose's size this side's
         self.layout = side.layout
-        self.seen = np.zeros(steps, bool)
-        self.latency = np.full(steps, np.nan)  # one-way, ns
-        self.arrived = np.full(steps, -1, np.int64)  # the step that took it
         self.reordered = self.reordered_dropped = 0
         self.peer_done = False
         self.fault: str | None = None
@@ -365,23 +360,31 @@ class _Traffic:
         elif packet.kind not in (Kind.READY, Kind.PING, Kind.PONG, Kind.START):
             link.drops["unexpected"] += 1  # (the start-up's repeats, still in flight, are not)
 
+    def _refusal(self, seq: int, k: int) -> str | None:
+        """Why a STATE of the peer's step ``seq``, heard at step k, is not taken (None: it
+        is): a step outside the run, or than the chunks kept, one older (its draws
+        forgotten), or one heard already."""
+        if not 0 <= seq < self.steps:
+            return "out_of_range"
+        if not self.log.kept(seq):
+            return "expired" if seq < k else "out_of_range"
+        return "duplicate" if self.log.heard(seq) else None
+
     def _state(self, packet: Packet, arrival: int, k: int, link: Link) -> None:
-        seq, side = packet.seq, self.side
         if packet.payload.size != self.layout.size:
             link.drops["malformed"] += 1
             return
-        if not 0 <= seq < self.seen.size:
-            link.drops["out_of_range"] += 1
-            return
-        if self.seen[seq]:
-            link.drops["duplicate"] += 1
+        seq = packet.seq
+        refusal = self._refusal(seq, k)
+        if refusal is not None:
+            link.drops[refusal] += 1
             return
         self._record(packet, arrival, k)
         if seq < self.watchdog.newest:
             self.reordered += 1
         self.watchdog.sample(seq)
         y = self.layout.field(packet.payload, self.layout.sent)
-        self.reordered_dropped += int(not side.take(seq, y))
+        self.reordered_dropped += int(not self.side.take(seq, y))
 
     def linger(self, link: Link, k: int) -> None:
         """The peer's last datagrams, sent as this loop ended: received, not counted lost."""
@@ -391,34 +394,25 @@ class _Traffic:
                 if packet.kind == Kind.BYE:
                     self.peer_done = True
                 elif packet.kind == Kind.STATE and packet.role == self.peer:
-                    if 0 <= packet.seq < self.seen.size and not self.seen[packet.seq]:
+                    if self._refusal(packet.seq, k) is None:
                         self._record(packet, arrival, k)
 
     def _record(self, packet: Packet, arrival: int, k: int) -> None:
         """A STATE first heard at step k: its one-way latency on this side's clock."""
         seq = packet.seq
-        self.seen[seq] = True
-        self.latency[seq] = arrival - (packet.sent_ns - self.peer_minus_own)
-        self.arrived[seq] = k
+        needed = self.side.tables.needed(seq)
+        latency = arrival - (packet.sent_ns - self.peer_minus_own)
+        self.log.packet(seq, latency, k, k if needed is None else needed)
 
     def counts(self, expected: int) -> dict:
         """Received, lost (of the ``expected`` first steps), reordered, late: arrived after
         the step at which the simulation uses them."""
-        seen = self.seen
-        late = self.arrived[seen] > self.side.needed[seen]
+        counts = self.log.counts(expected)
         return {
-            "received": int(seen.sum()),
-            "lost": int(max(expected - seen[:expected].sum(), 0)),
+            **{key: counts[key] for key in ("received", "lost")},
             "reordered": self.reordered,
             "reordered_dropped": self.reordered_dropped,
-            "late": int(np.count_nonzero(late)),
-        }
-
-    def arrays(self) -> dict[str, np.ndarray]:
-        return {
-            "packet_latency_ns": self.latency,
-            "packet_arrived_step": self.arrived,
-            "packet_lateness_steps": np.where(self.seen, self.arrived - self.side.needed, 0),
+            "late": counts["late"],
         }
 
 
@@ -465,10 +459,6 @@ class _Operator:
 
     def report(self, link: Link) -> dict:
         return {"packets": self.packets, "drops": link.drop_counts()}
-
-
-def _copies(views: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    return {name: view.copy() for name, view in views.items()}
 
 
 def serve(prepared: PreparedRun, options: LiveOptions, out: str | Path) -> SideOutcome:

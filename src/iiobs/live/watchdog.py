@@ -16,13 +16,13 @@ fault; a peer that stops, freezes, lags or changes its key is.
 from __future__ import annotations
 
 import math
-
-import numpy as np
+from collections.abc import Callable
 
 
 class Watchdog:
     """The peer's silence and its samples' staleness at each step (see the module docstring);
-    ``needed`` per send step of the peer, ``grace_steps`` before the first datagram is due."""
+    ``needed`` of a send step of the peer (None: not known), ``grace_steps`` before the
+    first datagram is due."""
 
     def __init__(
         self,
@@ -30,7 +30,7 @@ class Watchdog:
         dt: float,
         timeout: float,
         stale: float,
-        needed: np.ndarray,
+        needed: Callable[[int], int | None],
         grace_steps: int,
     ) -> None:
         self.peer, self.dt, self.needed = peer, dt, needed
@@ -63,9 +63,9 @@ class Watchdog:
                     "counter: has its key changed?"
                 )
             return text
-        following = self.newest + 1
-        if following < self.needed.size:
-            late = k - int(self.needed[following])
+        needed = self.needed(self.newest + 1)
+        if needed is not None:
+            late = k - needed
             if late > self.stale_steps:
                 return (
                     f"the {self.peer}'s newest sample (its step {self.newest}) is "

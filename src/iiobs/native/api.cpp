@@ -134,9 +134,9 @@ int iiobs_channel_receive(Channel* c, double t, double d, double* out) {
   return c->receive(t, d, out) ? 0 : 1;
 }
 std::int64_t iiobs_channel_length(Channel* c) { return c->length(); }
-void iiobs_channel_needed(const Channel* c, std::int64_t steps, double dt, const double* delays,
-                          const double* jitter_us, std::int64_t* out) {
-  c->needed_steps(steps, dt, delays, jitter_us, out);
+void iiobs_channel_needed(const Channel* c, std::int64_t k0, std::int64_t steps, double dt,
+                          const double* delays, const double* jitter_us, std::int64_t* out) {
+  c->needed_steps(k0, steps, dt, delays, jitter_us, out);
 }
 
 // ---- runs ------------------------------------------------------------------------------

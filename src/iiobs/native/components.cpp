@@ -329,23 +329,26 @@ bool Channel::receive(double t, double d, double* out) {
 
 // Packet: the first step j with j dt >= the arrival (receive takes what has arrived by t).
 // Ideal: the first step j >= k whose t - d(t) exceeds (k - 1) dt (t - d never decreases).
-void Channel::needed_steps(std::int64_t steps, double dt, const double* delays,
+void Channel::needed_steps(std::int64_t k0, std::int64_t steps, double dt, const double* delays,
                            const double* jitter_us, std::int64_t* out) const {
+  // rows are the send steps k0 <= k < k0 + steps; what a step needs past the last row is
+  // not known here (an ideal channel's answer is then k0 + steps)
   if (packet) {
-    for (std::int64_t k = 0; k < steps; ++k) {
-      const double arrival = (double)k * dt + delays[k] + jitter * jitter_us[k];
+    for (std::int64_t i = 0; i < steps; ++i) {
+      const double arrival = (double)(k0 + i) * dt + delays[i] + jitter * jitter_us[i];
       std::int64_t j = (std::int64_t)std::ceil(arrival / dt);
       while (j > 0 && (double)(j - 1) * dt >= arrival) --j;
       while ((double)j * dt < arrival) ++j;
-      out[k] = j;
+      out[i] = j;
     }
     return;
   }
-  std::int64_t j = 0;
-  for (std::int64_t k = 0; k < steps; ++k) {
+  const std::int64_t end = k0 + steps;
+  std::int64_t j = k0;
+  for (std::int64_t k = k0; k < end; ++k) {
     j = std::max(j, k);
-    while (j < steps && !((double)j * dt - delays[j] > (double)(k - 1) * dt)) ++j;
-    out[k] = j;
+    while (j < end && !((double)j * dt - delays[j - k0] > (double)(k - 1) * dt)) ++j;
+    out[k - k0] = j;
   }
 }
 

@@ -190,8 +190,8 @@ struct Channel : Component {
   // Per send step k (at k dt, with that step's delay and jitter uniform), the first receive
   // step whose reading uses it: the packet's arrival step, or for the ideal channel the first
   // step whose t - d(t) passes (k - 1) dt, where it is interpolated in.
-  void needed_steps(std::int64_t steps, double dt, const double* delays, const double* jitter_us,
-                    std::int64_t* out) const;
+  void needed_steps(std::int64_t k0, std::int64_t steps, double dt, const double* delays,
+                    const double* jitter_us, std::int64_t* out) const;
   std::int64_t length() const { return packet ? (std::int64_t)queue.size() : count; }
  private:
   bool lose(double u);

@@ -63,7 +63,7 @@ _SIGNATURES = {
     "iiobs_channel_send": (c_int, [_P, c_double, _P, c_double, c_double, c_double]),
     "iiobs_channel_receive": (c_int, [_P, c_double, c_double, _P]),
     "iiobs_channel_length": (_I, [_P]),
-    "iiobs_channel_needed": (None, [_P, _I, c_double, _P, _P, _P]),
+    "iiobs_channel_needed": (None, [_P, _I, _I, c_double, _P, _P, _P]),
     "iiobs_run_handles": (None, [_P, c_int, _I, _I]),
     "iiobs_run_attach": (c_int, [_P, c_char_p, _P]),
     "iiobs_run_prepare": (c_int, [_P]),

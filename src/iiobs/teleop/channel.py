@@ -84,14 +84,18 @@ class DelayChannel:
         )
         return refused == 0
 
-    def needed_steps(self, dt: float, delays: np.ndarray, jitter_us: np.ndarray) -> np.ndarray:
-        """Per send step k (``delays`` and ``jitter_us``: that step's delay and jitter
-        uniform), the first control step (of ``dt``) whose received value uses that reading
-        (the engine's arrival rule)."""
+    def needed_steps(
+        self, dt: float, delays: np.ndarray, jitter_us: np.ndarray, first: int = 0
+    ) -> np.ndarray:
+        """Per send step k = ``first``, ``first`` + 1, ... (``delays`` and ``jitter_us``: that
+        step's delay and jitter uniform), the first control step (of ``dt``) whose received
+        value uses that reading (the engine's arrival rule). An ideal channel's answer looks at
+        later steps' delays: past the last one given it is ``first`` + their number."""
         delays, jitter_us = (np.ascontiguousarray(x, float) for x in (delays, jitter_us))
         out = np.empty(delays.size, np.int64)
         self._lib.channel_needed(
             self.native.ptr,
+            int(first),
             delays.size,
             float(dt),
             delays.ctypes.data,

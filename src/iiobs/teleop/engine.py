@@ -291,7 +291,9 @@ class EngineRun:
         self.log = layout_of(tele)
         self._logged, self._table = run.view("logged"), run.view("log")
         self.rows_done = 0  # rows drained
-        self.memory = None if sink is not None else np.empty((plan.n_log, self.log.width))
+        # a run without a sink keeps its log in memory, given room when it first logs (a live
+        # side's run is handed its sink, stream, just before)
+        self.memory: np.ndarray | None = None
         self.metrics = RunningMetrics(coupling=coupling_info(prepared))
         # fixed-size state: these views stay valid for the run's life
         self._views = {
@@ -389,7 +391,7 @@ class EngineRun:
     def stream(self, sink: LogSink) -> None:
         """Send the log to ``sink`` from now on (before the run logs: a live side's file)."""
         assert self.rows_done == 0 and self._logged[0] == 0
-        self.sink, self.memory = sink, None
+        self.sink = sink
 
     def drain(self) -> None:
         """The rows logged since the last drain: into the metrics (both sides run here) and
@@ -403,10 +405,11 @@ class EngineRun:
         t = (self.rows_done + np.arange(rows)) * plan.log_every * plan.control_dt
         if self.live_side < 0:
             self.metrics.add(t, self.log.split(table))
-        if self.memory is not None:
+        if self.sink is None:
+            if self.memory is None:
+                self.memory = np.empty((plan.n_log, width))
             self.memory[self.rows_done : self.rows_done + rows] = table
         else:
-            assert self.sink is not None
             self.sink.append(t, table)
         self.rows_done += rows
         self._logged[0] = 0
@@ -519,8 +522,9 @@ class EngineRun:
         self.drain()
         series: Mapping[str, np.ndarray]
         times: Callable[[], np.ndarray]
-        if self.memory is not None:
-            series = self.log.split(self.memory[: self.rows_done])
+        if self.sink is None:
+            kept = np.empty((0, self.log.width)) if self.memory is None else self.memory
+            series = self.log.split(kept[: self.rows_done])
             t = np.arange(self.rows_done) * plan.log_every * plan.control_dt
             times = lambda: t  # noqa: E731
         else:
@@ -553,7 +557,7 @@ class EngineRun:
         info = run_info(self.prepared, last, wall, driver, **extra)
         ended = {"divergence": self.divergence(), "interrupted": stopped}
         result: TeleopResult
-        if self.memory is not None:
+        if self.sink is None:
             result = TeleopResult(times(), dict(series), info, **ended)  # type: ignore[arg-type]
         else:  # a stored log's series and times are read when asked for
             result = StoredResult(times, series, info, **ended)  # type: ignore[arg-type]

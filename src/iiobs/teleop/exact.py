@@ -1,4 +1,4 @@
-"""Exact running sums of non-negative doubles, so that a mean or a root mean square computed
+"""Exact running sums of doubles, so that a mean or a root mean square computed
 as a run goes does not depend on how its rows were split into chunks (each rounds once), and
 an exact percentile of a run's values in bounded memory (:class:`Percentile`)."""
 
@@ -17,8 +17,8 @@ _HALF = 26  # a 53-bit mantissa as two integers of at most 27 bits: sums of 2^37
 
 
 class ExactSum:
-    """The exact sum of every non-negative value added (per column of a 2-D input): ``mean``
-    rounds once, however the values came in."""
+    """The exact sum of every value added (per column of a 2-D input): ``mean`` rounds once,
+    however the values came in."""
 
     def __init__(self, columns: int = 1) -> None:
         self.totals = [0] * columns
@@ -38,19 +38,8 @@ class ExactSum:
             bad = values[~finite]
             self.special[c] = self.special[c] + float(bad.sum())
             values = values[finite]
-        if values.size == 0:
-            return
-        mantissa, exponent = np.frexp(values)
-        whole = (mantissa * 2.0**53).astype(np.uint64)
-        order = np.argsort(exponent, kind="stable")
-        exponent, whole = exponent[order], whole[order]
-        starts = np.concatenate([[0], np.flatnonzero(np.diff(exponent)) + 1])
-        high = np.add.reduceat(whole >> np.uint64(_HALF), starts)
-        low = np.add.reduceat(whole & np.uint64((1 << _HALF) - 1), starts)
-        total = self.totals[c]
-        for e, hi, lo in zip(exponent[starts].tolist(), high.tolist(), low.tolist()):
-            total += ((hi << _HALF) + lo) << (e - 53 + _OFFSET)
-        self.totals[c] = total
+        negative = values < 0
+        self.totals[c] += _exact(values[~negative]) - _exact(-values[negative])
 
     def mean(self) -> list[float]:
         """Per column: the mean, correctly rounded (NaN with no values; NaN or inf when one
@@ -63,6 +52,23 @@ class ExactSum:
             else float(Fraction(total, self.count << _OFFSET))
             for total, special in zip(self.totals, self.special)
         ]
+
+
+def _exact(values: np.ndarray) -> int:
+    """The sum of finite non-negative ``values``, exactly, in units of 2^-_OFFSET."""
+    if values.size == 0:
+        return 0
+    mantissa, exponent = np.frexp(values)
+    whole = (mantissa * 2.0**53).astype(np.uint64)
+    order = np.argsort(exponent, kind="stable")
+    exponent, whole = exponent[order], whole[order]
+    starts = np.concatenate([[0], np.flatnonzero(np.diff(exponent)) + 1])
+    high = np.add.reduceat(whole >> np.uint64(_HALF), starts)
+    low = np.add.reduceat(whole & np.uint64((1 << _HALF) - 1), starts)
+    total = 0
+    for e, hi, lo in zip(exponent[starts].tolist(), high.tolist(), low.tolist()):
+        total += ((hi << _HALF) + lo) << (e - 53 + _OFFSET)
+    return total
 
 
 class ExactSquares(ExactSum):
