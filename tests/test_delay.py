@@ -121,6 +121,31 @@ def test_check_says_where_a_custom_profile_fails():
         TooLong().check(2.0)
 
 
+def test_a_long_runs_delays_are_checked_a_block_at_a_time(monkeypatch):
+    """The check of an hour's delays holds a block of samples, not 3.6 million; a jump back
+    across two blocks is found where it is."""
+    import tracemalloc
+
+    from iiobs.teleop import delay
+
+    class Jumpy(DelayProfile):
+        dbar = 0.5
+
+        def values(self, ts):
+            return np.where(ts >= 1.0, 0.4, 0.0)
+
+    tracemalloc.start()
+    try:
+        SinusoidalDelay(0.2, 0.1, 0.5).check(3600.0)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 8 << 20, peak  # the samples of the whole hour: 29 MB each array
+    monkeypatch.setattr(delay, "CHECK_BLOCK", 1000)  # t = 0.999 s and 1 s in two blocks
+    with pytest.raises(iiobs.IiobsError, match="runs backwards between t = 0.999 s and 1 s"):
+        Jumpy().check(2.0)
+
+
 def test_a_late_sample_goes_in_time_order_and_a_stale_one_is_refused():
     ch = DelayChannel(ConstantDelay(0.5), [0.0])
     for t, x in ((0.0, 0.0), (1.0, 10.0), (3.0, 30.0), (2.0, 20.0)):  # 2.0 comes late

@@ -14,6 +14,9 @@ import numpy as np
 
 from ..errors import ConfigError
 
+#: Samples of d a profile's check evaluates at a time.
+CHECK_BLOCK = 1 << 16
+
 
 class DelayProfile:
     """d(t) in seconds; subclasses set ``dbar``, validate themselves on construction, and give
@@ -35,24 +38,31 @@ class DelayProfile:
         return np.array([self(t) for t in ts], float)
 
     def check(self, duration: float, dt: float = 1e-3) -> None:
-        """Sample d on [0, duration] and raise, saying where, if A1 or causality fails."""
-        ts = np.arange(0.0, duration + dt / 2, dt)
-        ds = self.values(ts)
-        bad = np.flatnonzero((ds < -1e-12) | (ds > self.dbar + 1e-12) | ~np.isfinite(ds))
-        if bad.size:
-            i = bad[0]
-            raise ConfigError(
-                f"{self.describe()}: d({ts[i]:.4g} s) = {ds[i]:.6g} s is outside [0, dbar = "
-                f"{self.dbar:.6g}]"
-            )
-        arrival = ts - ds
-        back = np.flatnonzero(np.diff(arrival) < -1e-12)
-        if back.size:
-            i = back[0]
-            raise ConfigError(
-                f"{self.describe()}: t - d(t) runs backwards between t = {ts[i]:.4g} s and "
-                f"{ts[i + 1]:.4g} s (d grows faster than time)"
-            )
+        """Sample d every ``dt`` on [0, duration] and raise, saying where, if A1 or causality
+        fails (a block of samples at a time: an hour's run is 3.6 million)."""
+        n = math.ceil((duration + dt / 2) / dt)  # np.arange(0, duration + dt / 2, dt)'s
+        before: tuple[float, float] | None = None  # the last sample checked: t, t - d(t)
+        for start in range(0, n, CHECK_BLOCK):
+            ts = np.arange(start, min(start + CHECK_BLOCK, n)) * dt
+            ds = self.values(ts)
+            bad = np.flatnonzero((ds < -1e-12) | (ds > self.dbar + 1e-12) | ~np.isfinite(ds))
+            if bad.size:
+                i = bad[0]
+                raise ConfigError(
+                    f"{self.describe()}: d({ts[i]:.4g} s) = {ds[i]:.6g} s is outside [0, dbar "
+                    f"= {self.dbar:.6g}]"
+                )
+            arrival = ts - ds
+            if before is not None:
+                ts, arrival = np.r_[before[0], ts], np.r_[before[1], arrival]
+            back = np.flatnonzero(np.diff(arrival) < -1e-12)
+            if back.size:
+                i = back[0]
+                raise ConfigError(
+                    f"{self.describe()}: t - d(t) runs backwards between t = {ts[i]:.4g} s and "
+                    f"{ts[i + 1]:.4g} s (d grows faster than time)"
+                )
+            before = (float(ts[-1]), float(arrival[-1]))
 
     def describe(self) -> str:
         return type(self).__name__
