@@ -14,7 +14,7 @@ from iiobs.live.options import LiveOptions
 from iiobs.live.report import side_timing
 from iiobs.live.side import LiveSide
 from iiobs.live.sidelog import SideLog, timing_stem
-from iiobs.live.tables import BEHIND, SideTables
+from iiobs.live.tables import SideTables
 from iiobs.logs.store import SUFFIX, StoredLog, read_log
 from iiobs.scenario import paper_scenario, prepare_run, resolve
 from iiobs.teleop.engine import CHUNK, EngineRun
@@ -66,7 +66,7 @@ def test_the_tables_drawn_ahead_are_the_whole_runs_drawn_before(realism, delay):
     arrival steps are those drawn for the whole run before its start: the paper's ideal
     channels, packet channels with losses and jitter, and a 2.5 s delay (longer than a
     chunk: the ideal channel's arrival rule reads two chunks ahead). Chunks more than
-    BEHIND back are forgotten."""
+    ``behind`` back (two at 1 kHz: 4 s) are forgotten."""
     prepared = _prepared(_setup(realism, delay), 9.0)  # 4.5 chunks
     for s in (0, 1):
         chunks, delay_in, loss_in, jitter_in, needed = _whole_run_tables(prepared, s)
@@ -74,18 +74,20 @@ def test_the_tables_drawn_ahead_are_the_whole_runs_drawn_before(realism, delay):
         run.run_side(s)
         run.begin()
         tables = SideTables(prepared, run, s)
+        behind = tables.behind
+        assert behind == 2
         try:
             for c in range(len(chunks)):
                 tables.enter(c)
                 for name, view in run.row_buffers().items():
                     np.testing.assert_array_equal(view, chunks[c][name], err_msg=f"{c} {name}")
-                kept = range(max(c - BEHIND, 0) * CHUNK, min((c + 2) * CHUNK, needed.size))
+                kept = range(max(c - behind, 0) * CHUNK, min((c + 2) * CHUNK, needed.size))
                 for seq in kept:
                     assert tables.draws(seq) == (delay_in[seq], loss_in[seq], jitter_in[seq])
                     assert tables.needed(seq) == needed[seq], (c, seq)
-                if c > BEHIND:
-                    assert tables.draws((c - BEHIND) * CHUNK - 1) is None
-                assert len(tables.incoming) <= BEHIND + 2 + tables.ahead
+                if c > behind:
+                    assert tables.draws((c - behind) * CHUNK - 1) is None
+                assert len(tables.incoming) <= behind + 2 + tables.ahead
         finally:
             tables.close()
         assert not tables._thread.is_alive()
@@ -118,7 +120,7 @@ def test_a_sides_memory_does_not_grow_with_its_duration():
 
 def test_the_timing_record_is_streamed_and_its_report_read_a_part_at_a_time(tmp_path):
     """Twelve chunks of step times and the peer's packets (some lost, some late, one heard
-    after the fault): at most BEHIND + 2 chunks in memory, the file the record, the counts
+    after the fault): at most four chunks in memory, the file the record, the counts
     those of the whole arrays and the report the one numpy gives on them, whole."""
     dt, steps = 1e-3, 12 * CHUNK - 700
     rng = np.random.default_rng(4)
@@ -128,11 +130,11 @@ def test_the_timing_record_is_streamed_and_its_report_read_a_part_at_a_time(tmp_
     latency = np.where(heard, rng.normal(80e3, 20e3, steps + 1), np.nan)
     lag = rng.integers(-20, 3, steps + 1)
     fault = steps - 1500
-    log = SideLog("master", steps, dt, tmp_path)
+    log = SideLog("master", steps, dt, tmp_path, behind=2)
     for k in range(steps + 1):
         if k % CHUNK == 0:
             log.enter(k // CHUNK)
-            assert len(log.chunks) <= BEHIND + 2
+            assert len(log.chunks) <= 4
         log.step(k, late[k], compute[k])
         if heard[k]:
             assert log.kept(k) and not log.heard(k)
@@ -177,3 +179,34 @@ def test_the_timing_record_is_streamed_and_its_report_read_a_part_at_a_time(tmp_
     assert report["deadline_misses"] == misses > 0
     starts = np.arange(steps + 1) * 1e6 + late
     assert report["achieved_rate_hz"] == steps / ((starts[-1] - starts[0]) * 1e-9)
+
+
+def test_packets_lost_are_counted_over_the_steps_run_and_early_ones_stay_early(tmp_path):
+    """A side that ran 3000 of 5000 steps, its peer heard up to its step 3100 (ahead of it,
+    and in the linger after its loop): lost counts the steps it ran only; every packet ahead
+    of the simulator's arrival step, the most steps late is negative."""
+    log = SideLog("slave", 5000, 1e-3, tmp_path, behind=2)
+    heard = np.ones(3101, bool)
+    heard[[5, 2500, 2999, 3050]] = False
+    for k in range(3000):
+        if k % CHUNK == 0:
+            log.enter(k // CHUNK)
+        log.step(k, 1e3, 2e3)
+    for seq in np.flatnonzero(heard):
+        log.packet(int(seq), 5e4, int(seq), int(seq) + 20)  # 20 steps early
+    assert log.counts(3000) == {"received": int(heard.sum()), "lost": 3, "late": 0}
+    log.finish(3000)
+    timing = {
+        "role": "slave",
+        "pacing": "hybrid",
+        "steps_run": 3000,
+        "fault": None,
+        "safe_state": None,
+        "control_rate_hz": 1000.0,
+        "packets": log.counts(3000),
+        "drops": {},
+        "clock": {},
+    }
+    stored = StoredLog(tmp_path / f"{timing_stem('slave')}{SUFFIX}")
+    assert stored.rows == 3101  # the steps run, and the peer's heard after them
+    assert side_timing(timing, stored.chunks())["packets"]["late_steps_max"] == -20

@@ -409,6 +409,13 @@ def test_the_watchdog_rules_on_a_known_schedule():
         "the slave was silent for 11 steps (0.011 s); 4 of its datagrams were refused "
         "meanwhile for their MAC or counter: has its key changed?"
     )
+    # a newest sample so old that its step is no longer kept is stale however it is allowed
+    dog = Watchdog("slave", 1e-3, 1.0, 10.0, lambda seq: None if seq < 50 else seq, 2)
+    dog.heard(59, 0)
+    dog.sample(10)
+    assert dog.check(60, 0) == (
+        "the slave's newest sample (its step 10) is 0.049 s old, older than this side keeps"
+    )
 
 
 def test_a_frozen_slave_stops_both_sides(tmp_path):

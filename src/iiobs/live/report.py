@@ -52,7 +52,7 @@ def side_timing(timing: dict, parts: Iterable[dict[str, np.ndarray]]) -> dict:
     ran = timing["steps_run"]
     late_us, step_us, latency_us = _Spread(), _Spread(), _Spread()
     misses = 0
-    lateness_max = 0
+    lateness_max: int | None = None  # (negative when every packet beat the simulator's)
     # the first and last steps with times (a step cut short, Ctrl-C while waiting, has
     # none), and when each started (ns)
     first: tuple[int, float] | None = None
@@ -73,7 +73,8 @@ def side_timing(timing: dict, parts: Iterable[dict[str, np.ndarray]]) -> dict:
         latency_us.add(part["packet_latency_ns"])
         received = part["packet_arrived_step"] >= 0
         if received.any():
-            lateness_max = max(lateness_max, int(part["packet_lateness_steps"][received].max()))
+            most = int(part["packet_lateness_steps"][received].max())
+            lateness_max = most if lateness_max is None else max(lateness_max, most)
         row += late.size
     span = last[1] - first[1] if first is not None and last is not None else 0.0
     rate = (last[0] - first[0]) / (span * 1e-9) if span > 0 and first and last else None
@@ -88,7 +89,7 @@ def side_timing(timing: dict, parts: Iterable[dict[str, np.ndarray]]) -> dict:
         "deadline_misses": misses,
         "deadline_miss_fraction": misses / ran if ran else 0.0,
         "one_way_latency_us": latency_us.summary(),
-        "packets": {**timing["packets"], "late_steps_max": lateness_max},
+        "packets": {**timing["packets"], "late_steps_max": lateness_max or 0},
         "drops": timing["drops"],
         "clock": timing["clock"],
     }

@@ -77,7 +77,7 @@ class LiveSide:
         self.run = run = EngineRun(prepared)
         run.run_side(s, operated=options.operator_port is not None)
         run.begin()
-        self.tables = SideTables(prepared, run, s)
+        self.tables = SideTables(prepared, run, s, options.stale)
         #: a STATE's payload: what the peer's coupling needs (joint positions, or the pose)
         joints = self.run.side_view("y", s).size
         self.layout = StateLayout(joints, 0 if self.run.coupling is None else self.reading.size)
@@ -109,6 +109,12 @@ class LiveSide:
         """Connect, run the scenario's duration paced by the wall clock, write this side's
         log (ROLE.parquet) and timing log (ROLE.timing.parquet), each appended a chunk at a
         time as it runs, and its report (ROLE.json) to ``out``."""
+        try:
+            return self._serve(out)
+        finally:
+            self.close()
+
+    def _serve(self, out: Path) -> SideOutcome:
         o = self.options
         master = address(o.bind if o.role == "master" else o.peer, o.master_port, "master")
         slave = address(o.bind if o.role == "slave" else o.peer, o.slave_port, "slave")
@@ -156,7 +162,6 @@ class LiveSide:
                 epoch, offset = slave_start(link, run, o.start_timeout)
             return self._loop(link, operator, epoch, offset, out, realtime)
         finally:
-            self.close()
             if realtime is not None:
                 leave_realtime(realtime)
             link.close()
@@ -188,7 +193,7 @@ class LiveSide:
         # a side killed mid-run leaves its log up to its last chunk
         about = {"control_dt": dt, "log_every": plan.log_every, "nv": self.prepared.tele.nv}
         run.stream(Background(RunLog(out, o.role, run.log.series, about=about, part_rows=CHUNK)))
-        log = SideLog(o.role, steps, dt, out)
+        log = SideLog(o.role, steps, dt, out, self.tables.behind)
         watchdog = Watchdog(
             ROLES[1 - s],
             dt,

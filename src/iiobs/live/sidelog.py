@@ -21,7 +21,6 @@ from ..logs.store import Background, RunLog
 from ..teleop import TeleopResult
 from ..teleop.engine import CHUNK
 from .options import LiveOptions
-from .tables import BEHIND
 
 #: The timing log's series, one row per control step k: this side's wake-up after its
 #: deadline and its work (ns; NaN for a step not run), and of the peer's STATE of its step k
@@ -44,11 +43,12 @@ def timing_stem(role: str) -> str:
 
 class SideLog:
     """One side's record of a run of ``steps`` + 1 control steps of ``dt`` s, kept for the
-    chunks around the one stepped (:data:`~iiobs.live.tables.BEHIND` behind, one ahead) and
-    written to ``out``'s timing log (or nowhere, ``out`` None) as older ones are done."""
+    chunks around the one stepped (``behind`` chunks behind, as the side's tables keep the
+    peer's steps, one ahead) and written to ``out``'s timing log (or nowhere, ``out`` None) as
+    older ones are done."""
 
-    def __init__(self, role: str, steps: int, dt: float, out: Path | None) -> None:
-        self.role, self.dt, self.steps = role, dt, steps + 1
+    def __init__(self, role: str, steps: int, dt: float, out: Path | None, behind: int) -> None:
+        self.role, self.dt, self.steps, self.behind = role, dt, steps + 1, behind
         self.transitions: list[dict] = []
         self.chunks: dict[int, np.ndarray] = {}
         self.chunk = 0
@@ -79,9 +79,9 @@ class SideLog:
         return rows
 
     def enter(self, c: int) -> None:
-        """Chunk c begins: the chunks :data:`~iiobs.live.tables.BEHIND` before it written."""
+        """Chunk c begins: the chunks more than ``behind`` before it written."""
         self.chunk = c
-        while self.written < c - BEHIND:
+        while self.written < c - self.behind:
             self._write(self.written)
 
     def _write(self, c: int, rows: int | None = None) -> None:
@@ -116,17 +116,26 @@ class SideLog:
 
     def fault(self, k: int) -> None:
         """A fault at step k: the packets lost are counted over the steps before it."""
+        self._counted -= self._heard_from(k)
         self._counted_below = k
+
+    def _heard_from(self, k: int) -> int:
+        """The peer's steps from k on heard and counted (all in the chunks kept: k is this
+        side's step or later)."""
+        below = self.steps if self._counted_below is None else self._counted_below
+        heard = 0
         for c, rows in self.chunks.items():
             seqs = c * CHUNK + np.flatnonzero(rows[:, _ARRIVED] >= 0)
-            self._counted -= int(np.count_nonzero(seqs >= k))
+            heard += int(np.count_nonzero((seqs >= k) & (seqs < below)))
+        return heard
 
     def counts(self, expected: int) -> dict:
-        """Received, lost (of the ``expected`` first steps: the run's, or those before its
-        fault) and late (heard after the step that first uses them)."""
+        """Received, lost (of the ``expected`` first steps: those this side ran, or those
+        before its fault) and late (heard after the step that first uses them)."""
+        counted = self._counted - self._heard_from(expected)
         return {
             "received": self.received,
-            "lost": max(expected - self._counted, 0),
+            "lost": max(expected - counted, 0),
             "late": self.late,
         }
 

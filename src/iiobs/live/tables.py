@@ -3,7 +3,8 @@ numbers, delays and human forces, the simulator's own (the same seeded streams, 
 same order by a second engine run of the same prepared run, in a thread of its own, while the
 side steps the chunks before); and, for the channel bringing the peer's readings, each send
 step's delay and draws and the step that first uses it (the engine's arrival rule), for the
-chunks a datagram can still be taken for (:data:`BEHIND` behind the one stepped, one ahead)."""
+chunks a datagram can still be taken for (at least :data:`KEEP_S` behind the one stepped, one
+ahead)."""
 
 from __future__ import annotations
 
@@ -18,9 +19,9 @@ from ..teleop import PacketChannel
 from ..teleop.engine import CHUNK, EngineRun, PreparedRun
 from .options import ROLES
 
-#: Chunks of the peer's send steps kept behind the chunk this side steps: a datagram of an
-#: older step (at least 4 s old) is not taken, its draws forgotten.
-BEHIND = 2
+#: The peer's send steps kept behind the chunk this side steps (s, at least): a datagram of
+#: an older step is not taken, its draws forgotten.
+KEEP_S = 4.0
 #: How long the drawing thread waits to hand over a chunk before it looks whether it should
 #: stop (s).
 _HANDOVER_S = 0.1
@@ -40,21 +41,24 @@ class Incoming:
 class SideTables:
     """The tables of side ``s`` of ``prepared``, handed to ``run`` (begun: its chunk 0 is in
     it) a chunk at a time by :meth:`enter`; :meth:`draws` and :meth:`needed` per send step of
-    the peer; :meth:`close` stops the drawing."""
+    the peer, kept for ``behind`` chunks back: :data:`KEEP_S`, or the ``stale`` s a watchdog
+    allows beyond the largest delay, whichever is longer; :meth:`close` stops the drawing."""
 
-    def __init__(self, prepared: PreparedRun, run: EngineRun, s: int) -> None:
+    def __init__(self, prepared: PreparedRun, run: EngineRun, s: int, stale: float = 0.0) -> None:
         self.run = run
         self.dt = prepared.plan.control_dt
         self.steps = prepared.plan.steps + 1
         self.last = (self.steps - 1) // CHUNK
         self.channel = channel = run.channels[1 - s]
         self.prefix = f"channel_{ROLES[1 - s]}."
+        profile = (prepared.tele.delay_master, prepared.tele.delay_slave)[1 - s]
         if isinstance(channel, PacketChannel):
             self.ahead = 0  # a packet's arrival is its own send step's
         else:
             # an ideal channel's rule reads the delays of the steps after, up to the largest
-            profile = (prepared.tele.delay_master, prepared.tele.delay_slave)[1 - s]
             self.ahead = math.ceil((math.ceil(profile.dbar / self.dt) + 2) / CHUNK)
+        keep = max(KEEP_S, stale + profile.dbar)
+        self.behind = max(1, math.ceil(keep / (CHUNK * self.dt)))
         self.incoming: dict[int, Incoming] = {}
         self.drawn: dict[int, dict[str, np.ndarray]] = {}  # drawn, not yet in the engine
         self._through = -1  # the last chunk taken from the drawing thread
@@ -65,7 +69,11 @@ class SideTables:
             target=self._draw, args=(EngineRun(prepared),), name="iiobs-tables", daemon=True
         )
         self._thread.start()
-        self.enter(0)
+        try:
+            self.enter(0)
+        except BaseException:
+            self.close()
+            raise
 
     def _draw(self, drawer: EngineRun) -> None:
         """Every chunk in order, each handed over when there is room (the drawer never
@@ -78,7 +86,7 @@ class SideTables:
                 while not self._hand(item):
                     if self._stop.is_set():
                         return
-        except Exception as exc:  # raised in the side's thread, by enter
+        except BaseException as exc:  # raised in the side's thread, by enter
             while not self._hand(exc) and not self._stop.is_set():
                 pass
 
@@ -91,7 +99,7 @@ class SideTables:
 
     def _take(self) -> None:
         item = self._handed.get()
-        if isinstance(item, Exception):
+        if isinstance(item, BaseException):
             raise item
         c, tables = item
         rows = min(CHUNK, self.steps - c * CHUNK)
@@ -106,13 +114,13 @@ class SideTables:
 
     def enter(self, c: int) -> None:
         """Chunk c begins: its tables into the engine (chunk 0's are there from the run's
-        start), the incoming channel known through chunk c + 1, chunks older than
-        :data:`BEHIND` before c forgotten. Drawn ahead, this waits only at the start."""
+        start), the incoming channel known through chunk c + 1, chunks more than
+        ``behind`` before c forgotten. Drawn ahead, this waits only at the start."""
         if c == self.chunk:
             return
         while self._through < min(c + 1 + self.ahead, self.last):
             self._take()
-        for j in range(max(c - BEHIND, 0), min(c + 1, self.last) + 1):
+        for j in range(max(c - self.behind, 0), min(c + 1, self.last) + 1):
             if self.incoming[j].needed is None:
                 self._needed(j)
         tables = self.drawn.pop(c)
@@ -120,7 +128,7 @@ class SideTables:
             for name, view in self.run.row_buffers().items():
                 view[:] = tables[name]
             self.run.native.set(chunk_start=c * CHUNK)
-        for j in [j for j in self.incoming if j < c - BEHIND]:
+        for j in [j for j in self.incoming if j < c - self.behind]:
             del self.incoming[j]
         self.chunk = c
 

@@ -21,8 +21,8 @@ from collections.abc import Callable
 
 class Watchdog:
     """The peer's silence and its samples' staleness at each step (see the module docstring);
-    ``needed`` of a send step of the peer (None: not known), ``grace_steps`` before the
-    first datagram is due."""
+    ``needed`` of a send step of the peer (None: not known; for a step before this one, one
+    too old to be kept, itself a fault), ``grace_steps`` before the first datagram is due."""
 
     def __init__(
         self,
@@ -63,7 +63,13 @@ class Watchdog:
                     "counter: has its key changed?"
                 )
             return text
-        needed = self.needed(self.newest + 1)
+        following = self.newest + 1
+        needed = self.needed(following)
+        if needed is None and following < k:  # a step so old its draws are forgotten
+            return (
+                f"the {self.peer}'s newest sample (its step {self.newest}) is "
+                f"{(k - following) * self.dt:.3f} s old, older than this side keeps"
+            )
         if needed is not None:
             late = k - needed
             if late > self.stale_steps:
