@@ -12,6 +12,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from ..live.sidelog import timing_stem
+from ..logs.store import SUFFIX
 from .long_run import ROBOT, bytes_of, measured
 
 #: The sides' watchdogs: the bench measures memory and time on a shared machine, whose pauses
@@ -39,7 +41,7 @@ def live_run(seconds: float) -> dict:
                 "steps_run": report["sides"][role]["steps_run"],
                 "deadline_misses": report["sides"][role]["deadline_misses"],
                 "log_bytes_per_s": bytes_of(folder / f"{role}.parquet") / seconds,
-                "timing_bytes_per_s": bytes_of(folder / f"{role}.timing.parquet") / seconds,
+                "timing_bytes_per_s": bytes_of(folder / f"{timing_stem(role)}{SUFFIX}") / seconds,
             }
             for role in ROLES
         }

@@ -76,8 +76,9 @@ def side_timing(timing: dict, parts: Iterable[dict[str, np.ndarray]]) -> dict:
             most = int(part["packet_lateness_steps"][received].max())
             lateness_max = most if lateness_max is None else max(lateness_max, most)
         row += late.size
-    span = last[1] - first[1] if first is not None and last is not None else 0.0
-    rate = (last[0] - first[0]) / (span * 1e-9) if span > 0 and first and last else None
+    rate = None
+    if first is not None and last is not None and last[1] > first[1]:
+        rate = (last[0] - first[0]) / ((last[1] - first[1]) * 1e-9)
     return {
         **{k: timing[k] for k in ("role", "pacing", "steps_run", "fault", "safe_state")},
         **{k: timing.get(k) for k in ("authenticated", "realtime", "transitions", "peak_rss_mb")},

@@ -63,7 +63,7 @@ class SideFiles:
 
     @classmethod
     def read(cls, folder: Path, role: str) -> SideFiles | None:
-        """The side's files in ``folder`` (None: it wrote no report, or no log)."""
+        """The side's files in ``folder`` (None: it wrote no report, or no timing log)."""
         doc, timing = folder / f"{role}.json", folder / f"{timing_stem(role)}{SUFFIX}"
         if not doc.is_file() or not timing.exists():
             return None

@@ -85,7 +85,7 @@ class LiveSide:
 
     def begin_step(self, k: int) -> None:
         """The random numbers, delays and human forces of control step k in the engine."""
-        if k and k % CHUNK == 0:
+        if k % CHUNK == 0:
             self.tables.enter(k // CHUNK)
 
     def take(self, seq: int, y: np.ndarray) -> bool:
@@ -218,8 +218,8 @@ class LiveSide:
         sys.setswitchinterval(SWITCH_INTERVAL_S)
         try:
             for k in range(steps + 1):
+                self.begin_step(k)
                 if k % CHUNK == 0:
-                    self.begin_step(k)
                     log.enter(k // CHUNK)
                 now = pacer.wait(k)
                 for packet, arrival in link.receive():
@@ -367,8 +367,8 @@ class _Traffic:
 
     def _refusal(self, seq: int, k: int) -> str | None:
         """Why a STATE of the peer's step ``seq``, heard at step k, is not taken (None: it
-        is): a step outside the run, or than the chunks kept, one older (its draws
-        forgotten), or one heard already."""
+        is): a step outside the run or ahead of the chunks kept (``out_of_range``), one older
+        than they (``expired``: its draws forgotten), or one heard already (``duplicate``)."""
         if not 0 <= seq < self.steps:
             return "out_of_range"
         if not self.log.kept(seq):

@@ -528,7 +528,6 @@ class EngineRun:
             t = np.arange(self.rows_done) * plan.log_every * plan.control_dt
             times = lambda: t  # noqa: E731
         else:
-            assert self.sink is not None
             self.sink.close()
             times, series = self.sink.stored()  # read when asked for: not kept
         # the last time as the whole run's times would hold it, without making them
