@@ -45,7 +45,8 @@ def test_entering_and_leaving_real_time():
 
 
 @pytest.mark.skipif(
-    not ROOT or shutil.which("setpriv") is None, reason="needs root to run as another user"
+    not ROOT or shutil.which("setpriv") is None or shutil.which("prlimit") is None,
+    reason="needs root to take CAP_SYS_NICE away from a child",
 )
 def test_real_time_is_refused_in_one_line_where_not_permitted():
     done = _python(
@@ -58,10 +59,13 @@ def test_real_time_is_refused_in_one_line_where_not_permitted():
         "except ConfigError as exc:\n"
         "    print(exc)\n"
         "print(os.sched_getscheduler(0) == os.SCHED_OTHER, os.sched_getaffinity(0) == before)\n",
+        # root without CAP_SYS_NICE and an rtprio limit of 0 (rather than another user, who
+        # may not read a checkout made with mktemp -d)
+        "prlimit",
+        "--rtprio=0:0",
         "setpriv",
-        "--reuid=65534",
-        "--regid=65534",
-        "--clear-groups",
+        "--bounding-set=-sys_nice",
+        "--inh-caps=-sys_nice",
     )
     refusal, unchanged = done.stdout.strip().splitlines()
     assert refusal.startswith("--realtime: SCHED_FIFO at priority 80 is not permitted here")
